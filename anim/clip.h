@@ -1,0 +1,48 @@
+// Runtime animation clip bound to one Skeleton: tracks address skeleton slots, not glTF nodes.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "anim/skeleton.h"
+
+namespace posecast::anim {
+
+enum class Interpolation : uint8_t { kStep, kLinear, kCubicSpline };
+enum class TrackPath : uint8_t { kTranslation, kRotation, kScale, kWeights };
+
+// One glTF channel+sampler. Keys are contiguous in Clip::times [first_key, first_key+num_keys).
+// Values are contiguous in Clip::values starting at first_value, `width` floats per element
+// (3 for T/S, 4 for R stored x,y,z,w, number of morph targets for weights). For kCubicSpline
+// each key holds three elements in glTF order: in-tangent, value, out-tangent.
+struct Track {
+  int16_t slot = 0;
+  TrackPath path = TrackPath::kTranslation;
+  Interpolation interpolation = Interpolation::kLinear;
+  uint16_t width = 3;
+  uint32_t first_key = 0;
+  uint32_t num_keys = 0;
+  uint32_t first_value = 0;
+};
+
+// Times are seconds on the file's timeline. Rotation values are unit quaternions (x,y,z,w);
+// the importer renormalises them. A clip may animate slots that are not skin joints.
+struct Clip {
+  std::string name;        // glTF name, or "#<animation index>" when unnamed
+  float start_time = 0.0f; // smallest key time over all tracks
+  float end_time = 0.0f;   // largest key time over all tracks
+  std::vector<Track> tracks;
+  std::vector<float> times;
+  std::vector<float> values;
+
+  float duration() const { return end_time - start_time; }
+  int num_tracks() const { return static_cast<int>(tracks.size()); }
+
+  // Empty when consistent with `skeleton` (slots in range, strictly increasing key times,
+  // value counts match interpolation, finite numbers, weights width = morph count), else the
+  // first problem found.
+  std::string Validate(const Skeleton& skeleton) const;
+};
+
+}  // namespace posecast::anim

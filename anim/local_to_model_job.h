@@ -1,0 +1,23 @@
+// Forward kinematics: local transforms to model-space matrices in one parents-first pass.
+#pragma once
+
+#include <span>
+
+#include "anim/skeleton.h"
+
+namespace posecast::anim {
+
+// Contract: skeleton non-null; input.size() == output.size() == skeleton->num_slots().
+// output[i] = root * ... * ToMatrix(input[parent]) * ToMatrix(input[i]). "Model space" is the
+// scene root unless `root` is set.
+struct LocalToModelJob {
+  const Skeleton* skeleton = nullptr;
+  std::span<const Transform> input;
+  std::span<glm::mat4> output;
+  glm::mat4 root{1.0f};
+
+  bool Validate() const;
+  bool Run() const;
+};
+
+}  // namespace posecast::anim

@@ -1,0 +1,52 @@
+// Samples a Clip at one time into a local pose. Per-instance state (key cursors) lives in a
+// caller-owned SamplingContext so that advancing time costs O(1) amortised per track.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "anim/clip.h"
+
+namespace posecast::anim {
+
+enum class WrapMode : uint8_t { kClamp, kLoop, kPingPong };
+
+// Maps time t (seconds, unbounded) into [clip.start_time, clip.end_time] by clamping, looping
+// (period = duration) or ping-pong (period = 2 * duration). A zero-length clip returns start_time.
+float WrapTime(float t, const Clip& clip, WrapMode mode);
+
+// Key cursors, one per track of the clip it was last used with. Sized once with Resize (the
+// only allocation); a cursor is a hint, so a stale one costs a search, never a wrong answer.
+struct SamplingContext {
+  std::vector<uint32_t> cursors;
+  void Resize(int num_tracks);
+};
+
+// Evaluates one track at time t (seconds on the file's timeline; outside the track's key range
+// the first/last key holds). Writes track.width floats to out (rotation: x,y,z,w, normalised).
+// STEP holds the previous key (t equal to a key time gives that key); LINEAR lerps, rotations by
+// slerp the short way; CUBICSPLINE is the glTF Hermite form with tangents scaled by the key
+// interval. `cursor` is an in/out hint (index of the key at or before t).
+void SampleTrack(const Clip& clip, const Track& track, float t, uint32_t& cursor, float* out);
+
+// Contract:
+// - skeleton, clip, context non-null; context->cursors.size() == clip->num_tracks();
+// - output.size() == skeleton->num_slots();
+// - morph_weights.size() is 0 or skeleton->num_morph_weights();
+// - time finite.
+// Run writes every slot: animated T/R/S from the clip, the rest pose elsewhere; morph weights of
+// the mesh slot from a kWeights track when present, rest weights otherwise.
+struct SamplingJob {
+  const Skeleton* skeleton = nullptr;
+  const Clip* clip = nullptr;
+  float time = 0.0f;  // seconds on the clip's own timeline (already wrapped by the caller)
+  SamplingContext* context = nullptr;
+  std::span<Transform> output;
+  std::span<float> morph_weights;
+
+  bool Validate() const;
+  bool Run() const;  // false (and nothing written) when Validate fails
+};
+
+}  // namespace posecast::anim

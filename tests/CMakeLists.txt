@@ -1,0 +1,35 @@
+# Tests mirror the libraries: tests/anim, tests/protocol, tests/server, tests/input, ...
+# Fuzz targets (tests/fuzz) double as corpus-replay tests; benchmarks (tests/bench) are built
+# but never run by ctest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(posecast_test_support INTERFACE)
+target_compile_definitions(posecast_test_support INTERFACE
+  POSECAST_SHARED_DIR="${POSECAST_SHARED_DIR}"
+  POSECAST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  POSECAST_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_include_directories(posecast_test_support INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}")
+
+# posecast_add_test(NAME SOURCES a.cc b.cc LIBS lib...)
+function(posecast_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  posecast_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} posecast_test_support GTest::gtest
+                        GTest::gmock GTest::gtest_main Threads::Threads)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "POSECAST_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()
+
+if(POSECAST_BUILD_TESTS AND NOT POSECAST_FUZZ)
+  foreach(sub anim protocol server input client)
+    if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
+      add_subdirectory(${sub})
+    endif()
+  endforeach()
+endif()
+add_subdirectory(fuzz)
+if(POSECAST_BUILD_BENCHMARKS AND NOT POSECAST_FUZZ AND NOT POSECAST_SANITIZE)
+  add_subdirectory(bench)
+endif()

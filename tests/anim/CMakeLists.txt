@@ -1,0 +1,5 @@
+# One fragment per test executable (*.cmake), so each part of anim/ adds its tests on its own.
+file(GLOB POSECAST_ANIM_TEST_LISTS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cmake")
+foreach(list ${POSECAST_ANIM_TEST_LISTS})
+  include(${list})
+endforeach()

@@ -39,9 +39,13 @@ struct Clip {
   float duration() const { return end_time - start_time; }
   int num_tracks() const { return static_cast<int>(tracks.size()); }
 
-  // Empty when consistent with `skeleton` (slots in range, strictly increasing key times,
-  // value counts match interpolation, finite numbers, weights width = morph count), else the
-  // first problem found.
+  // Empty when consistent with `skeleton`, else the first problem found: start/end not finite
+  // or start > end; a track whose slot is out of range; width not 3 (T/S), 4 (R) or >= 1 (weights),
+  // and weights on the mesh slot not num_morph_weights() wide; an unknown path or interpolation;
+  // two tracks with the same slot and path; no keys; keys or values past the end of times/values
+  // (values: num_keys * width, times 3 for CUBICSPLINE); key times not finite, not strictly
+  // increasing or outside [start_time, end_time]; values not finite; rotation key values (not
+  // cubic tangents) not unit (IsUnitRotation). The jobs assume a clip that passed this check.
   std::string Validate(const Skeleton& skeleton) const;
 };
 

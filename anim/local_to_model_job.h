@@ -7,9 +7,10 @@
 
 namespace posecast::anim {
 
-// Contract: skeleton non-null; input.size() == output.size() == skeleton->num_slots().
+// Validate fails when: skeleton is null; input.size() or output.size() differs from
+// skeleton->num_slots(). Precondition (checked once at load): skeleton->Validate() passed.
 // output[i] = root * ... * ToMatrix(input[parent]) * ToMatrix(input[i]). "Model space" is the
-// scene root unless `root` is set.
+// scene root unless `root` is set. Run does not allocate; the job owns no buffer.
 struct LocalToModelJob {
   const Skeleton* skeleton = nullptr;
   std::span<const Transform> input;

@@ -9,8 +9,12 @@
 
 namespace posecast::anim {
 
-// Contract: skeleton non-null; models.size() == skeleton->num_slots();
-// palette.size() == skeleton->num_joints(); normals empty or num_joints().
+// Validate fails when: skeleton is null; models.size() != skeleton->num_slots();
+// palette.size() != skeleton->num_joints(); normals is neither empty nor num_joints() long; the
+// mesh slot's model matrix (when mesh_slot != kNoParent) is singular or not finite.
+// world(meshNode) is models[mesh_slot], the identity when mesh_slot is kNoParent. A joint matrix
+// with a singular 3x3 part gets its unscaled cofactor matrix as normal matrix (finite, same
+// directions). Run does not allocate; the job owns no buffer.
 struct PaletteJob {
   const Skeleton* skeleton = nullptr;
   std::span<const glm::mat4> models;

@@ -13,7 +13,8 @@ namespace posecast::anim {
 enum class WrapMode : uint8_t { kClamp, kLoop, kPingPong };
 
 // Maps time t (seconds, unbounded) into [clip.start_time, clip.end_time] by clamping, looping
-// (period = duration) or ping-pong (period = 2 * duration). A zero-length clip returns start_time.
+// (period = duration; t = end_time wraps to start_time) or ping-pong (period = 2 * duration,
+// forwards then backwards). A zero-length clip or a non-finite t returns start_time.
 float WrapTime(float t, const Clip& clip, WrapMode mode);
 
 // Key cursors, one per track of the clip it was last used with. Sized once with Resize (the
@@ -24,19 +25,23 @@ struct SamplingContext {
 };
 
 // Evaluates one track at time t (seconds on the file's timeline; outside the track's key range
-// the first/last key holds). Writes track.width floats to out (rotation: x,y,z,w, normalised).
+// the first/last key holds). Writes track.width floats to out (rotation: x,y,z,w, unit).
 // STEP holds the previous key (t equal to a key time gives that key); LINEAR lerps, rotations by
-// slerp the short way; CUBICSPLINE is the glTF Hermite form with tangents scaled by the key
-// interval. `cursor` is an in/out hint (index of the key at or before t).
+// slerp the short way (anim/slerp.h); CUBICSPLINE is the glTF Hermite form with tangents scaled
+// by the key interval, rotations normalised after. `cursor` is an in/out hint (index of the key
+// at or before t): correct bracket or a few keys ahead costs O(1), otherwise a binary search.
+// `track` must belong to `clip`, which passed Clip::Validate.
 void SampleTrack(const Clip& clip, const Track& track, float t, uint32_t& cursor, float* out);
 
-// Contract:
-// - skeleton, clip, context non-null; context->cursors.size() == clip->num_tracks();
-// - output.size() == skeleton->num_slots();
-// - morph_weights.size() is 0 or skeleton->num_morph_weights();
-// - time finite.
+// Validate fails when:
+// - skeleton, clip or context is null, or context->cursors.size() != clip->num_tracks();
+// - output.size() != skeleton->num_slots();
+// - morph_weights.size() is neither 0 nor skeleton->num_morph_weights();
+// - time is not finite.
+// Precondition (checked once at load, not per tick): clip->Validate(*skeleton) passed.
 // Run writes every slot: animated T/R/S from the clip, the rest pose elsewhere; morph weights of
-// the mesh slot from a kWeights track when present, rest weights otherwise.
+// the mesh slot from a kWeights track when present, rest weights otherwise. It does not
+// allocate; the job owns no buffer.
 struct SamplingJob {
   const Skeleton* skeleton = nullptr;
   const Clip* clip = nullptr;

@@ -39,8 +39,12 @@ struct Skeleton {
   int num_joints() const { return static_cast<int>(joint_slots.size()); }
   int num_morph_weights() const { return static_cast<int>(rest_morph_weights.size()); }
 
-  // Returns an empty string when the skeleton is consistent, else the first problem found
-  // (parents not parents-first, array sizes disagree, joint slot out of range, ...).
+  // Returns an empty string when the skeleton is consistent, else the first problem found:
+  // more than kMaxSlots slots; per-slot arrays of different sizes; a parent that is neither
+  // kNoParent nor an earlier slot; a rest translation/scale that is not finite or a rest rotation
+  // that is not unit (IsUnitRotation); joint_slots and inverse_binds of different sizes; a joint
+  // slot out of range; a non-finite inverse bind matrix; mesh_slot neither kNoParent nor a slot;
+  // a non-finite rest morph weight. The jobs assume a skeleton that passed this check.
   std::string Validate() const;
 };
 

@@ -1,5 +1,7 @@
 #include "anim/transform.h"
 
+#include <cmath>
+
 namespace posecast::anim {
 
 glm::mat4 ToMatrix(const Transform& t) {
@@ -10,6 +12,11 @@ glm::mat4 ToMatrix(const Transform& t) {
   m[2] = glm::vec4(r[2] * t.scale.z, 0.0f);
   m[3] = glm::vec4(t.translation, 1.0f);
   return m;
+}
+
+bool IsUnitRotation(const glm::quat& q) {
+  const float length2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+  return std::isfinite(length2) && std::fabs(length2 - 1.0f) <= kUnitRotationTolerance;
 }
 
 }  // namespace posecast::anim

@@ -19,4 +19,9 @@ struct Transform {
 // T * R * S as a 4x4 matrix.
 glm::mat4 ToMatrix(const Transform& t);
 
+// Rotations in skeletons and clips are unit quaternions up to this much error in the squared
+// length (importers renormalise; Validate() rejects anything further off, and non-finite values).
+inline constexpr float kUnitRotationTolerance = 1e-3f;
+bool IsUnitRotation(const glm::quat& q);
+
 }  // namespace posecast::anim

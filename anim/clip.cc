@@ -1,0 +1,128 @@
+#include "anim/clip.h"
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace posecast::anim {
+namespace {
+
+const char* PathName(TrackPath path) {
+  switch (path) {
+    case TrackPath::kTranslation:
+      return "translation";
+    case TrackPath::kRotation:
+      return "rotation";
+    case TrackPath::kScale:
+      return "scale";
+    case TrackPath::kWeights:
+      return "weights";
+  }
+  return "unknown path";
+}
+
+std::string TrackError(const Clip& clip, size_t index, const std::string& what) {
+  return "clip '" + clip.name + "': tracks[" + std::to_string(index) + "]: " + what;
+}
+
+}  // namespace
+
+std::string Clip::Validate(const Skeleton& skeleton) const {
+  if (!std::isfinite(start_time) || !std::isfinite(end_time) || start_time > end_time) {
+    return "clip '" + name + "': start_time " + std::to_string(start_time) + " and end_time " +
+           std::to_string(end_time) + " are not a finite, ordered range";
+  }
+  const int num_slots = skeleton.num_slots();
+  // One bit per (slot, path): glTF forbids two channels with the same target in one animation.
+  std::vector<uint8_t> targeted(static_cast<size_t>(num_slots), 0);
+  for (size_t i = 0; i < tracks.size(); ++i) {
+    const Track& track = tracks[i];
+    const std::string path = PathName(track.path);
+    if (track.slot < 0 || track.slot >= num_slots) {
+      return TrackError(*this, i, "slot " + std::to_string(track.slot) + " is outside the " +
+                                      std::to_string(num_slots) + " skeleton slots");
+    }
+    switch (track.path) {
+      case TrackPath::kTranslation:
+      case TrackPath::kScale:
+        if (track.width != 3) return TrackError(*this, i, path + " width must be 3");
+        break;
+      case TrackPath::kRotation:
+        if (track.width != 4) return TrackError(*this, i, "rotation width must be 4");
+        break;
+      case TrackPath::kWeights:
+        if (track.width == 0) return TrackError(*this, i, "weights width must be at least 1");
+        if (track.slot == skeleton.mesh_slot && track.width != skeleton.num_morph_weights()) {
+          return TrackError(*this, i,
+                            "weights width " + std::to_string(track.width) +
+                                " differs from the mesh's " +
+                                std::to_string(skeleton.num_morph_weights()) + " morph targets");
+        }
+        break;
+      default:
+        return TrackError(*this, i, "unknown path");
+    }
+    if (track.interpolation != Interpolation::kStep &&
+        track.interpolation != Interpolation::kLinear &&
+        track.interpolation != Interpolation::kCubicSpline) {
+      return TrackError(*this, i, "unknown interpolation");
+    }
+    const uint8_t bit = static_cast<uint8_t>(1u << static_cast<unsigned>(track.path));
+    if (targeted[static_cast<size_t>(track.slot)] & bit) {
+      return TrackError(*this, i, "a second " + path + " track for slot " +
+                                      std::to_string(track.slot));
+    }
+    targeted[static_cast<size_t>(track.slot)] |= bit;
+
+    if (track.num_keys == 0) return TrackError(*this, i, "has no keys");
+    const uint64_t key_end = uint64_t{track.first_key} + track.num_keys;
+    if (key_end > times.size()) {
+      return TrackError(*this, i, "keys [" + std::to_string(track.first_key) + ", " +
+                                      std::to_string(key_end) + ") run past the " +
+                                      std::to_string(times.size()) + " key times");
+    }
+    const uint64_t elements_per_key =
+        track.interpolation == Interpolation::kCubicSpline ? 3 : 1;
+    const uint64_t value_count = uint64_t{track.num_keys} * elements_per_key * track.width;
+    const uint64_t value_end = uint64_t{track.first_value} + value_count;
+    if (value_end > values.size()) {
+      return TrackError(*this, i, "needs " + std::to_string(value_count) + " values from " +
+                                      std::to_string(track.first_value) + " but the clip has " +
+                                      std::to_string(values.size()));
+    }
+    for (uint32_t k = 0; k < track.num_keys; ++k) {
+      const float t = times[track.first_key + k];
+      if (!std::isfinite(t)) {
+        return TrackError(*this, i, "key " + std::to_string(k) + " time is not finite");
+      }
+      if (k > 0 && !(t > times[track.first_key + k - 1])) {
+        return TrackError(*this, i, "key " + std::to_string(k) + " time " + std::to_string(t) +
+                                        " is not after the previous key");
+      }
+      if (t < start_time || t > end_time) {
+        return TrackError(*this, i, "key " + std::to_string(k) + " time " + std::to_string(t) +
+                                        " is outside the clip's [start_time, end_time]");
+      }
+    }
+    const float* v = values.data() + track.first_value;
+    for (uint64_t e = 0; e < value_count; ++e) {
+      if (!std::isfinite(v[e])) {
+        return TrackError(*this, i, "value " + std::to_string(e) + " is not finite");
+      }
+    }
+    if (track.path == TrackPath::kRotation) {
+      // Tangents of a cubic spline are free; the key values themselves must be unit.
+      for (uint32_t k = 0; k < track.num_keys; ++k) {
+        const float* q = v + (k * elements_per_key + (elements_per_key == 3 ? 1 : 0)) * 4;
+        if (!IsUnitRotation(glm::quat(q[3], q[0], q[1], q[2]))) {
+          return TrackError(*this, i, "rotation key " + std::to_string(k) +
+                                          " is not a unit quaternion");
+        }
+      }
+    }
+  }
+  return {};
+}
+
+}  // namespace posecast::anim

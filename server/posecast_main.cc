@@ -15,7 +15,11 @@ int RunVersion(Args) {
 
 // {name, usage line, function}; one entry per subcommand.
 constexpr Command kCommands[] = {
+    Command{"inspect", "inspect FILE|default", RunInspect},
+    Command{"eval", "eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]",
+            RunEval},
     Command{"version", "version", RunVersion},
+    Command{"export-default", "export-default OUT.glb", RunExportDefault},
 };
 
 void PrintUsage(std::FILE* out) {

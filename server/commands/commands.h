@@ -17,4 +17,17 @@ struct Command {
 
 // The table lives in posecast_main.cc; each entry's function lives in commands/<name>.cc.
 
+// export_default.cc: `posecast export-default OUT.glb`.
+int RunExportDefault(Args args);
+// Writes the default character's GLB to `path` (via a temporary file); false with a message on
+// stderr when it cannot.
+bool WriteDefaultCharacter(std::string_view path);
+// demo.cc: `posecast demo [--out FILE.glb]`, the main job until the daemon exists.
+int RunDemo(Args args);
+
+// inspect.cc: `posecast inspect FILE|default`.
+int RunInspect(Args args);
+// eval.cc: `posecast eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]`.
+int RunEval(Args args);
+
 }  // namespace posecast::cli

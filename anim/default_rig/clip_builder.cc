@@ -1,0 +1,395 @@
+// Procedural clips of the default character, each driven by one clock in seconds.
+//
+// Locomotion convention: walk and run are IN PLACE. The root joint never moves; the character
+// is meant to be moved forward (+Z) by the server at the clip's extras.speed_mps. While a foot
+// is in contact (extras.contacts) it slides backward at exactly that speed in model space, so
+// in world space it stays on its contact point. Legs are solved by two-bone IK per key.
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <string>
+
+#include "anim/default_rig/det_math.h"
+#include "anim/default_rig/raw_character.h"
+
+namespace posecast::default_rig {
+namespace {
+
+using glm::dquat;
+using glm::dvec3;
+
+int FindJoint(const RawCharacter& c, const std::string& name) {
+  for (size_t j = 0; j < c.joints.size(); ++j) {
+    if (c.joints[j].name == name) return static_cast<int>(j);
+  }
+  return -1;
+}
+
+// Builds one pose: world-axis rotation deltas per joint (applied on top of the inherited
+// parent frame), a pelvis offset, and world rotations forced by the leg IK.
+class Poser {
+ public:
+  explicit Poser(const RawCharacter& c) : c_(c) {
+    const size_t n = c.joints.size();
+    delta_.resize(n);
+    override_.resize(n);
+    has_override_.resize(n);
+    world_r_.resize(n);
+    world_p_.resize(n);
+    local_r_.resize(n);
+    local_t_.resize(n);
+    pelvis_ = FindJoint(c, "pelvis");
+    Reset();
+  }
+
+  void Reset() {
+    std::fill(delta_.begin(), delta_.end(), dquat(1, 0, 0, 0));
+    std::fill(has_override_.begin(), has_override_.end(), false);
+    pelvis_offset_ = dvec3(0.0);
+  }
+
+  // Rotates joint j (and so its subtree) by `q`, axes in world space, after earlier deltas.
+  void Rotate(const std::string& joint, const dquat& q) {
+    const size_t j = static_cast<size_t>(FindJoint(c_, joint));
+    delta_[j] = q * delta_[j];
+  }
+  void SetPelvisOffset(const dvec3& offset) { pelvis_offset_ = offset; }
+
+  void Evaluate() {
+    for (size_t j = 0; j < c_.joints.size(); ++j) {
+      const RawJoint& joint = c_.joints[j];
+      const dquat parent_r =
+          joint.parent < 0 ? dquat(1, 0, 0, 0) : world_r_[static_cast<size_t>(joint.parent)];
+      const dvec3 parent_p =
+          joint.parent < 0 ? dvec3(0.0) : world_p_[static_cast<size_t>(joint.parent)];
+      local_t_[j] = joint.translation;
+      if (static_cast<int>(j) == pelvis_) local_t_[j] += glm::conjugate(parent_r) * pelvis_offset_;
+      world_p_[j] = parent_p + parent_r * local_t_[j];
+      world_r_[j] = has_override_[j] ? override_[j]
+                                     : glm::normalize(delta_[j] * parent_r * joint.rotation);
+      local_r_[j] = glm::normalize(glm::conjugate(parent_r) * world_r_[j]);
+    }
+  }
+
+  // Two-bone IK: puts the ankle of `side` ("_l"/"_r") on `ankle`, the knee bending towards
+  // `pole`, and gives the foot the world rotation `foot_rotation`. Needs Evaluate() first (it
+  // reads the hip); call Evaluate() again afterwards. Returns |hip-ankle| / (thigh + calf)
+  // before clamping, so callers can keep the leg from locking straight.
+  double SolveLeg(const std::string& side, const dvec3& ankle, const dvec3& pole,
+                  const dquat& foot_rotation) {
+    const size_t thigh = static_cast<size_t>(FindJoint(c_, "thigh" + side));
+    const size_t calf = static_cast<size_t>(FindJoint(c_, "calf" + side));
+    const size_t foot = static_cast<size_t>(FindJoint(c_, "foot" + side));
+    const double a = glm::length(c_.joints[calf].translation);
+    const double b = glm::length(c_.joints[foot].translation);
+    const dvec3 hip = world_p_[thigh];
+    const dvec3 to_ankle = ankle - hip;
+    const double reach = glm::length(to_ankle);
+    const double ratio = reach / (a + b);
+    const double d = std::clamp(reach, std::abs(a - b) + 1e-6, (a + b) * (1.0 - 1e-9));
+    const dvec3 u = to_ankle / reach;
+    const dvec3 p = glm::normalize(pole - glm::dot(pole, u) * u);
+    const double cos_hip = (a * a + d * d - b * b) / (2.0 * a * d);
+    const double sin_hip = std::sqrt(std::max(0.0, 1.0 - cos_hip * cos_hip));
+    const dvec3 knee = hip + a * (cos_hip * u + sin_hip * p);
+    const dvec3 reached = hip + d * u;
+    override_[thigh] = dmath::BoneFrame(knee - hip, pole);
+    override_[calf] = dmath::BoneFrame(reached - knee, pole);
+    override_[foot] = foot_rotation;
+    has_override_[thigh] = has_override_[calf] = has_override_[foot] = true;
+    return ratio;
+  }
+
+  const dquat& WorldRotation(const std::string& joint) const {
+    return world_r_[static_cast<size_t>(FindJoint(c_, joint))];
+  }
+  const std::vector<dquat>& local_rotations() const { return local_r_; }
+  const std::vector<dvec3>& local_translations() const { return local_t_; }
+
+ private:
+  const RawCharacter& c_;
+  int pelvis_ = 1;
+  std::vector<dquat> delta_;
+  std::vector<dquat> override_;
+  std::vector<bool> has_override_;
+  dvec3 pelvis_offset_{0.0};
+  std::vector<dquat> world_r_;
+  std::vector<dvec3> world_p_;
+  std::vector<dquat> local_r_;
+  std::vector<dvec3> local_t_;
+};
+
+// Accumulates keys for a clip: which joints get rotation/translation channels, plus an
+// optional morph weight channel on the mesh node.
+class ClipRecorder {
+ public:
+  ClipRecorder(const RawCharacter& c, RawClip& clip, const std::vector<std::string>& rotated,
+               const std::vector<std::string>& translated, bool morph)
+      : clip_(clip) {
+    for (const std::string& name : rotated) {
+      rotated_.push_back(FindJoint(c, name));
+      clip.channels.push_back({rotated_.back(), RawPath::kRotation, {}});
+    }
+    for (const std::string& name : translated) {
+      translated_.push_back(FindJoint(c, name));
+      clip.channels.push_back({translated_.back(), RawPath::kTranslation, {}});
+    }
+    if (morph) clip.channels.push_back({c.mesh_node, RawPath::kWeights, {}});
+    previous_.resize(c.joints.size(), dquat(1, 0, 0, 0));
+  }
+
+  void Record(double time, const Poser& poser, double morph_weight) {
+    clip_.times.push_back(static_cast<float>(time));
+    size_t ch = 0;
+    for (int j : rotated_) {
+      const size_t js = static_cast<size_t>(j);
+      const dquat q = dmath::SameHemisphere(poser.local_rotations()[js], previous_[js]);
+      previous_[js] = q;
+      std::vector<float>& v = clip_.channels[ch++].values;
+      v.insert(v.end(), {static_cast<float>(q.x), static_cast<float>(q.y),
+                         static_cast<float>(q.z), static_cast<float>(q.w)});
+    }
+    for (int j : translated_) {
+      const dvec3& t = poser.local_translations()[static_cast<size_t>(j)];
+      std::vector<float>& v = clip_.channels[ch++].values;
+      v.insert(v.end(), {static_cast<float>(t.x), static_cast<float>(t.y),
+                         static_cast<float>(t.z)});
+    }
+    if (ch < clip_.channels.size()) {
+      clip_.channels[ch].values.push_back(static_cast<float>(morph_weight));
+    }
+  }
+
+  // Seamless loop: the key at t = duration repeats the first key exactly.
+  void CloseLoop(double duration) {
+    clip_.times.push_back(static_cast<float>(duration));
+    for (RawChannel& ch : clip_.channels) {
+      const size_t width = ch.values.size() / (clip_.times.size() - 1);
+      for (size_t i = 0; i < width; ++i) ch.values.push_back(ch.values[i]);
+    }
+    clip_.duration = duration;
+  }
+
+ private:
+  RawClip& clip_;
+  std::vector<int> rotated_;
+  std::vector<int> translated_;
+  std::vector<dquat> previous_;
+};
+
+std::vector<std::string> AllJointsBut(const RawCharacter& c, const std::string& skip) {
+  std::vector<std::string> names;
+  for (const RawJoint& j : c.joints) {
+    if (j.name != skip) names.push_back(j.name);
+  }
+  return names;
+}
+
+// Arms hanging closer to the body than the A-pose (world-axis rotation about Z).
+constexpr double kArmsDown = 0.47;
+
+// ---- idle: breathing (spine, chest, clavicles, morph) and a slow weight shift. ----
+RawClip Idle(const RawCharacter& c) {
+  constexpr double kPeriod = 4.0;
+  constexpr int kKeys = 120;  // 30 Hz
+  RawClip clip;
+  clip.name = "idle";
+  ClipRecorder rec(c, clip, AllJointsBut(c, "root"), {"pelvis"}, true);
+  Poser poser(c);
+  for (int k = 0; k < kKeys; ++k) {
+    const double t = kPeriod * k / kKeys;
+    const double phase = dmath::kTwoPi * t / kPeriod;
+    const double breath = 0.5 * (1.0 - dmath::Cos(phase));  // 0 exhaled .. 1 inhaled
+    poser.Reset();
+    poser.SetPelvisOffset(dvec3(0.008 * dmath::Sin(phase), -0.02 - 0.003 * breath, 0.0));
+    poser.Rotate("spine_01", dmath::RotX(-0.01 * breath));
+    poser.Rotate("spine_02", dmath::RotX(-0.02 * breath));
+    poser.Rotate("spine_03", dmath::RotX(-0.025 * breath));
+    poser.Rotate("neck", dmath::RotX(0.03 * breath));
+    poser.Rotate("head", dmath::RotX(0.025 * breath));
+    poser.Rotate("clavicle_l", dmath::RotZ(0.04 * breath));
+    poser.Rotate("clavicle_r", dmath::RotZ(-0.04 * breath));
+    poser.Rotate("upperarm_l", dmath::RotZ(-kArmsDown + 0.02 * breath));
+    poser.Rotate("upperarm_r", dmath::RotZ(kArmsDown - 0.02 * breath));
+    poser.Rotate("lowerarm_l", dmath::RotX(-0.15));
+    poser.Rotate("lowerarm_r", dmath::RotX(-0.15));
+    poser.Evaluate();
+    // Feet stay on their bind-pose spots.
+    for (const std::string side : {"_l", "_r"}) {
+      const RawJoint& foot = c.joints[static_cast<size_t>(FindJoint(c, "foot" + side))];
+      poser.SolveLeg(side, foot.world_position, dvec3(0, 0, 1), foot.world_rotation);
+    }
+    poser.Evaluate();
+    rec.Record(t, poser, breath);
+  }
+  rec.CloseLoop(kPeriod);
+  return clip;
+}
+
+// ---- walk and run: a gait from a few parameters. ----
+struct Gait {
+  const char* name;
+  double speed;         // m/s
+  double period;        // seconds per cycle (two steps)
+  int keys;             // keys per cycle; keys * stance and keys / 2 must be integers
+  int stance_keys;      // keys of each foot's contact (stance fraction = stance_keys / keys)
+  double lift;          // swing foot clearance, m
+  double bob;           // pelvis vertical oscillation (twice per cycle), m
+  double bob_low_phase; // cycle phase of the lowest pelvis
+  double sway;          // pelvis sideways oscillation, m
+  double yaw;           // pelvis twist amplitude, rad
+  double lean;          // forward lean, rad
+  double arm_swing;     // rad
+  double elbow;         // base elbow flexion, rad
+  double elbow_swing;   // extra flexion when the arm is forward, rad
+  double stance_center; // ankle offset ahead of the hip at mid-stance, m
+};
+
+struct FootState {
+  dvec3 ankle;
+  bool contact = false;
+};
+
+// Ankle target of a foot whose cycle is shifted by `offset_keys`.
+FootState FootAt(const Gait& g, int key, int offset_keys, const dvec3& rest_ankle) {
+  const int q_keys = ((key - offset_keys) % g.keys + g.keys) % g.keys;
+  const double q = static_cast<double>(q_keys) / g.keys;
+  const double beta = static_cast<double>(g.stance_keys) / g.keys;
+  const double stride = g.speed * beta * g.period;  // distance covered while in contact
+  FootState s;
+  s.ankle = rest_ankle;
+  if (q_keys <= g.stance_keys) {
+    s.contact = true;
+    s.ankle.z = g.stance_center + 0.5 * stride - g.speed * q * g.period;
+    return s;
+  }
+  // Swing: cubic Hermite from lift-off back to touch-down ahead, leaving and arriving at the
+  // contact velocity so the foot's path has no kink.
+  const double u = (q - beta) / (1.0 - beta);
+  const double z0 = g.stance_center - 0.5 * stride;
+  const double z1 = g.stance_center + 0.5 * stride;
+  const double m = -g.speed * (1.0 - beta) * g.period;
+  const double u2 = u * u, u3 = u2 * u;
+  s.ankle.z = (2 * u3 - 3 * u2 + 1) * z0 + (u3 - 2 * u2 + u) * m + (-2 * u3 + 3 * u2) * z1 +
+              (u3 - u2) * m;
+  const double arch = 4.0 * u * (1.0 - u);
+  s.ankle.y += g.lift * arch * arch;
+  return s;
+}
+
+// Poses the whole body for one key at pelvis height offset `drop`; returns the largest leg
+// extension ratio (see Poser::SolveLeg).
+double PoseGait(const RawCharacter& c, const Gait& g, int key, double drop, Poser& poser) {
+  const double p = static_cast<double>(key) / g.keys;
+  const double cycle = dmath::kTwoPi * p;
+  const double c1 = dmath::Cos(cycle);
+  const double yaw = -g.yaw * c1;  // left hip forward when the left foot lands (p = 0)
+  const double beta = static_cast<double>(g.stance_keys) / g.keys;
+  poser.Reset();
+  const double bob = 0.5 * g.bob * (1.0 - dmath::Cos(2.0 * dmath::kTwoPi * (p - g.bob_low_phase)));
+  const double sway = g.sway * dmath::Cos(dmath::kTwoPi * (p - 0.5 * beta));
+  poser.SetPelvisOffset(dvec3(sway, -drop + bob, 0.0));
+  poser.Rotate("pelvis", dmath::RotX(g.lean));
+  poser.Rotate("pelvis", dmath::RotY(yaw));
+  poser.Rotate("spine_01", dmath::RotY(-0.5 * yaw));
+  poser.Rotate("spine_02", dmath::RotY(-0.6 * yaw));
+  poser.Rotate("spine_03", dmath::RotY(-0.7 * yaw));
+  poser.Rotate("neck", dmath::RotY(0.4 * yaw));
+  poser.Rotate("head", dmath::RotY(0.4 * yaw));
+  poser.Rotate("neck", dmath::RotX(-0.5 * g.lean));
+  poser.Rotate("head", dmath::RotX(-0.4 * g.lean));
+  // Arms swing against the legs: the left arm is back when the left foot lands.
+  const double swing = g.arm_swing * c1;
+  poser.Rotate("upperarm_l", dmath::RotZ(-kArmsDown));
+  poser.Rotate("upperarm_r", dmath::RotZ(kArmsDown));
+  poser.Rotate("upperarm_l", dmath::RotX(swing));
+  poser.Rotate("upperarm_r", dmath::RotX(-swing));
+  poser.Rotate("lowerarm_l", dmath::RotX(-(g.elbow + g.elbow_swing * 0.5 * (1.0 - c1))));
+  poser.Rotate("lowerarm_r", dmath::RotX(-(g.elbow + g.elbow_swing * 0.5 * (1.0 + c1))));
+  poser.Evaluate();
+  double worst = 0.0;
+  const dvec3 pole = poser.WorldRotation("pelvis") * dvec3(0, 0, 1);
+  for (int side = 0; side < 2; ++side) {
+    const std::string sfx = side == 0 ? "_l" : "_r";
+    const RawJoint& foot = c.joints[static_cast<size_t>(FindJoint(c, "foot" + sfx))];
+    const FootState s = FootAt(g, key, side == 0 ? 0 : g.keys / 2, foot.world_position);
+    worst = std::max(worst, poser.SolveLeg(sfx, s.ankle, pole, foot.world_rotation));
+  }
+  poser.Evaluate();
+  return worst;
+}
+
+RawClip Locomotion(const RawCharacter& c, const Gait& g) {
+  // Lower the pelvis until no leg has to stretch beyond 99% of its length anywhere in the
+  // cycle (a locked knee is where IK stops reaching and feet would slide).
+  constexpr double kMaxExtension = 0.99;
+  Poser poser(c);
+  double drop = 0.0;
+  for (;;) {
+    double worst = 0.0;
+    for (int k = 0; k < g.keys; ++k) worst = std::max(worst, PoseGait(c, g, k, drop, poser));
+    if (worst <= kMaxExtension) break;
+    drop += 0.0025;
+  }
+  RawClip clip;
+  clip.name = g.name;
+  clip.speed_mps = g.speed;
+  ClipRecorder rec(c, clip, AllJointsBut(c, "root"), {"pelvis"}, false);
+  for (int k = 0; k < g.keys; ++k) {
+    PoseGait(c, g, k, drop, poser);
+    rec.Record(g.period * k / g.keys, poser, 0.0);
+  }
+  rec.CloseLoop(g.period);
+  const double stance = g.period * g.stance_keys / g.keys;
+  clip.contacts.push_back({"foot_l", 0.0, stance});
+  // The right foot lands at mid-cycle; its contact wraps past the loop end when longer.
+  const double half = 0.5 * g.period;
+  if (half + stance <= g.period) {
+    clip.contacts.push_back({"foot_r", half, half + stance});
+  } else {
+    clip.contacts.push_back({"foot_r", 0.0, half + stance - g.period});
+    clip.contacts.push_back({"foot_r", half, g.period});
+  }
+  return clip;
+}
+
+// ---- wave: right arm only: raise, wave the forearm, lower. ----
+RawClip Wave(const RawCharacter& c) {
+  constexpr double kDuration = 3.0;
+  constexpr int kKeys = 90;  // 30 Hz
+  constexpr double kWaveHz = 2.0;
+  RawClip clip;
+  clip.name = "wave";
+  ClipRecorder rec(c, clip, {"clavicle_r", "upperarm_r", "lowerarm_r", "hand_r"}, {}, false);
+  Poser poser(c);
+  for (int k = 0; k < kKeys; ++k) {
+    const double t = kDuration * k / kKeys;
+    const double raise = dmath::SmoothStep(t / 0.5) * (1.0 - dmath::SmoothStep((t - 2.5) / 0.5));
+    const double wave = dmath::Sin(dmath::kTwoPi * kWaveHz * (t - 0.5));
+    poser.Reset();
+    poser.Rotate("clavicle_r", dmath::RotZ(-0.15 * raise));
+    poser.Rotate("upperarm_r", dmath::RotZ(-1.15 * raise));
+    poser.Rotate("upperarm_r", dmath::RotY(0.35 * raise));
+    poser.Rotate("lowerarm_r", dmath::RotZ(raise * (-1.25 + 0.4 * wave)));
+    poser.Rotate("hand_r", dmath::RotZ(raise * 0.15 * wave));
+    poser.Evaluate();
+    rec.Record(t, poser, 0.0);
+  }
+  rec.CloseLoop(kDuration);
+  return clip;
+}
+
+}  // namespace
+
+void BuildClips(RawCharacter& c) {
+  c.clips.push_back(Idle(c));
+  const Gait walk{"walk", 1.4, 1.0, 50, 26, 0.09, 0.025, 0.01, 0.015, 0.09, 0.04,
+                  0.35, 0.25, 0.25, 0.02};
+  const Gait run{"run", 4.0, 0.7, 50, 14, 0.16, 0.05, 0.14, 0.03, 0.14, 0.15,
+                 0.7, 1.2, 0.3, 0.06};
+  c.clips.push_back(Locomotion(c, walk));
+  c.clips.push_back(Locomotion(c, run));
+  c.clips.push_back(Wave(c));
+}
+
+}  // namespace posecast::default_rig

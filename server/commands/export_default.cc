@@ -1,0 +1,55 @@
+// `posecast export-default OUT.glb`: writes the embedded default character as binary glTF.
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <system_error>
+
+#include "anim/default_rig/default_character.h"
+#include "server/commands/commands.h"
+
+namespace posecast::cli {
+
+bool WriteDefaultCharacter(std::string_view path_view) {
+  const std::string path(path_view);
+  const std::vector<uint8_t>& glb = default_rig::DefaultCharacterGlb();
+  // Write next to the target and rename, so a failed write never leaves a truncated file.
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (f == nullptr) {
+    std::fprintf(stderr, "posecast: cannot write %s: %s\n", tmp.c_str(), std::strerror(errno));
+    return false;
+  }
+  const bool written = std::fwrite(glb.data(), 1, glb.size(), f) == glb.size();
+  const bool closed = std::fclose(f) == 0;
+  if (!written || !closed) {
+    std::fprintf(stderr, "posecast: cannot write %s: %s\n", tmp.c_str(), std::strerror(errno));
+    std::remove(tmp.c_str());
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::fprintf(stderr, "posecast: cannot rename %s to %s: %s\n", tmp.c_str(), path.c_str(),
+                 ec.message().c_str());
+    std::remove(tmp.c_str());
+    return false;
+  }
+  return true;
+}
+
+int RunExportDefault(Args args) {
+  if (args.size() != 1 || args[0].empty() || args[0].front() == '-') {
+    std::fprintf(stderr, "usage: posecast export-default OUT.glb\n");
+    return 2;
+  }
+  const std::string path(args[0]);
+  if (!WriteDefaultCharacter(path)) return 1;
+  std::fprintf(stderr, "wrote %s (%zu bytes, sha256 %s)\n", path.c_str(),
+               default_rig::DefaultCharacterGlb().size(),
+               default_rig::DefaultCharacterSha256().c_str());
+  return 0;
+}
+
+}  // namespace posecast::cli

@@ -1,0 +1,5 @@
+file(GLOB POSECAST_IMPORT_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+add_library(posecast_anim_import STATIC ${POSECAST_IMPORT_SOURCES})
+add_library(posecast::anim_import ALIAS posecast_anim_import)
+posecast_defaults(posecast_anim_import)
+target_link_libraries(posecast_anim_import PUBLIC posecast::anim PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)

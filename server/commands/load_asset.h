@@ -1,0 +1,15 @@
+// Shared by the commands that take "a FILE or the word default": loads a glTF asset from a
+// file, or the embedded default character when the argument is exactly `default`.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "anim/import/gltf_import.h"
+
+namespace posecast::cli {
+
+// On failure returns false and sets *error to one line naming the file and the glTF path.
+bool LoadAsset(std::string_view file_or_default, anim::import::Asset* asset, std::string* error);
+
+}  // namespace posecast::cli

@@ -53,8 +53,7 @@ inline void SortCanonical(Contributor* c, int count) {
 }
 
 // Step 1 and 2 for one slot; returns the number of contributors written to `out`.
-inline int GatherContributors(std::span<const BlendLayer> layers, size_t slot,
-                              Contributor* out) {
+inline int GatherContributors(std::span<const BlendLayer> layers, size_t slot, Contributor* out) {
   int count = 0;
   float total = 0.0f;
   for (size_t i = 0; i < layers.size(); ++i) {
@@ -116,16 +115,16 @@ Transform BlendSlot(const BlendingJob& job, const Contributor* c, int count, siz
   Transform r;
   r.translation = translation * inv_total;
   r.scale = scale * inv_total;
-  r.rotation = glm::quat(sum.w * inv_length, sum.x * inv_length, sum.y * inv_length,
-                         sum.z * inv_length);
+  r.rotation =
+      glm::quat(sum.w * inv_length, sum.x * inv_length, sum.y * inv_length, sum.z * inv_length);
   return r;
 }
 
 // Step 4 for one slot and one additive layer at weight w in (0, 1].
 inline void ApplyAdditive(const Transform& delta, float w, Transform& pose) {
   pose.translation += w * delta.translation;
-  pose.rotation = pose.rotation * SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f),
-                                                delta.rotation, w);
+  pose.rotation =
+      pose.rotation * SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta.rotation, w);
   pose.scale *= (1.0f - w) + w * delta.scale;
 }
 
@@ -209,7 +208,8 @@ void ComputeAdditiveDelta(std::span<const Transform> pose, std::span<const Trans
     Transform d;
     d.translation = p.translation - ref.translation;
     d.rotation = glm::conjugate(ref.rotation) * p.rotation;
-    for (int c = 0; c < 3; ++c) d.scale[c] = ref.scale[c] == 0.0f ? 1.0f : p.scale[c] / ref.scale[c];
+    for (int c = 0; c < 3; ++c)
+      d.scale[c] = ref.scale[c] == 0.0f ? 1.0f : p.scale[c] / ref.scale[c];
     delta[i] = d;
   }
 }

@@ -15,10 +15,10 @@
 namespace posecast::anim {
 
 struct BlendLayer {
-  std::span<const Transform> pose;           // one Transform per slot
-  float weight = 0.0f;                       // >= 0
-  std::span<const float> joint_weights;      // per slot in [0,1], or empty for all ones
-  std::span<const float> morph_weights;      // per morph target, or empty when not blended
+  std::span<const Transform> pose;       // one Transform per slot
+  float weight = 0.0f;                   // >= 0
+  std::span<const float> joint_weights;  // per slot in [0,1], or empty for all ones
+  std::span<const float> morph_weights;  // per morph target, or empty when not blended
 };
 
 // Most (non-additive) layers one job blends; per-slot scratch lives on the stack.

@@ -40,8 +40,9 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
     const Track& track = tracks[i];
     const std::string path = PathName(track.path);
     if (track.slot < 0 || track.slot >= num_slots) {
-      return TrackError(*this, i, "slot " + std::to_string(track.slot) + " is outside the " +
-                                      std::to_string(num_slots) + " skeleton slots");
+      return TrackError(*this, i,
+                        "slot " + std::to_string(track.slot) + " is outside the " +
+                            std::to_string(num_slots) + " skeleton slots");
     }
     switch (track.path) {
       case TrackPath::kTranslation:
@@ -70,26 +71,27 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
     }
     const uint8_t bit = static_cast<uint8_t>(1u << static_cast<unsigned>(track.path));
     if (targeted[static_cast<size_t>(track.slot)] & bit) {
-      return TrackError(*this, i, "a second " + path + " track for slot " +
-                                      std::to_string(track.slot));
+      return TrackError(*this, i,
+                        "a second " + path + " track for slot " + std::to_string(track.slot));
     }
     targeted[static_cast<size_t>(track.slot)] |= bit;
 
     if (track.num_keys == 0) return TrackError(*this, i, "has no keys");
     const uint64_t key_end = uint64_t{track.first_key} + track.num_keys;
     if (key_end > times.size()) {
-      return TrackError(*this, i, "keys [" + std::to_string(track.first_key) + ", " +
-                                      std::to_string(key_end) + ") run past the " +
-                                      std::to_string(times.size()) + " key times");
+      return TrackError(*this, i,
+                        "keys [" + std::to_string(track.first_key) + ", " +
+                            std::to_string(key_end) + ") run past the " +
+                            std::to_string(times.size()) + " key times");
     }
-    const uint64_t elements_per_key =
-        track.interpolation == Interpolation::kCubicSpline ? 3 : 1;
+    const uint64_t elements_per_key = track.interpolation == Interpolation::kCubicSpline ? 3 : 1;
     const uint64_t value_count = uint64_t{track.num_keys} * elements_per_key * track.width;
     const uint64_t value_end = uint64_t{track.first_value} + value_count;
     if (value_end > values.size()) {
-      return TrackError(*this, i, "needs " + std::to_string(value_count) + " values from " +
-                                      std::to_string(track.first_value) + " but the clip has " +
-                                      std::to_string(values.size()));
+      return TrackError(*this, i,
+                        "needs " + std::to_string(value_count) + " values from " +
+                            std::to_string(track.first_value) + " but the clip has " +
+                            std::to_string(values.size()));
     }
     for (uint32_t k = 0; k < track.num_keys; ++k) {
       const float t = times[track.first_key + k];
@@ -97,12 +99,14 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
         return TrackError(*this, i, "key " + std::to_string(k) + " time is not finite");
       }
       if (k > 0 && !(t > times[track.first_key + k - 1])) {
-        return TrackError(*this, i, "key " + std::to_string(k) + " time " + std::to_string(t) +
-                                        " is not after the previous key");
+        return TrackError(*this, i,
+                          "key " + std::to_string(k) + " time " + std::to_string(t) +
+                              " is not after the previous key");
       }
       if (t < start_time || t > end_time) {
-        return TrackError(*this, i, "key " + std::to_string(k) + " time " + std::to_string(t) +
-                                        " is outside the clip's [start_time, end_time]");
+        return TrackError(*this, i,
+                          "key " + std::to_string(k) + " time " + std::to_string(t) +
+                              " is outside the clip's [start_time, end_time]");
       }
     }
     const float* v = values.data() + track.first_value;
@@ -116,8 +120,8 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
       for (uint32_t k = 0; k < track.num_keys; ++k) {
         const float* q = v + (k * elements_per_key + (elements_per_key == 3 ? 1 : 0)) * 4;
         if (!IsUnitRotation(glm::quat(q[3], q[0], q[1], q[2]))) {
-          return TrackError(*this, i, "rotation key " + std::to_string(k) +
-                                          " is not a unit quaternion");
+          return TrackError(*this, i,
+                            "rotation key " + std::to_string(k) + " is not a unit quaternion");
         }
       }
     }

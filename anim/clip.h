@@ -29,9 +29,9 @@ struct Track {
 // Times are seconds on the file's timeline. Rotation values are unit quaternions (x,y,z,w);
 // the importer renormalises them. A clip may animate slots that are not skin joints.
 struct Clip {
-  std::string name;        // glTF name, or "#<animation index>" when unnamed
-  float start_time = 0.0f; // smallest key time over all tracks
-  float end_time = 0.0f;   // largest key time over all tracks
+  std::string name;         // glTF name, or "#<animation index>" when unnamed
+  float start_time = 0.0f;  // smallest key time over all tracks
+  float end_time = 0.0f;    // largest key time over all tracks
   std::vector<Track> tracks;
   std::vector<float> times;
   std::vector<float> values;

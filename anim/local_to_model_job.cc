@@ -19,7 +19,8 @@ bool LocalToModelJob::Run() const {
   // Parents-first order (Skeleton::Validate) means every parent's matrix is already final.
   for (size_t i = 0; i < slots; ++i) {
     const int parent = parents[i];
-    const glm::mat4& parent_model = parent == kNoParent ? root : output[static_cast<size_t>(parent)];
+    const glm::mat4& parent_model =
+        parent == kNoParent ? root : output[static_cast<size_t>(parent)];
     output[i] = MultiplyByTrs(parent_model, input[i]);
   }
   return true;

@@ -56,8 +56,8 @@ std::string Skeleton::Validate() const {
   }
   for (size_t j = 0; j < joint_slots.size(); ++j) {
     if (joint_slots[j] < 0 || static_cast<size_t>(joint_slots[j]) >= slots) {
-      return At("joint_slots", j) + " = " + std::to_string(joint_slots[j]) +
-             " is outside the " + std::to_string(slots) + " slots";
+      return At("joint_slots", j) + " = " + std::to_string(joint_slots[j]) + " is outside the " +
+             std::to_string(slots) + " slots";
     }
     if (!IsFinite(inverse_binds[j])) {
       return At("inverse_binds", j) + " is not finite";
@@ -68,7 +68,8 @@ std::string Skeleton::Validate() const {
            std::to_string(slots) + " slots";
   }
   for (size_t m = 0; m < rest_morph_weights.size(); ++m) {
-    if (!std::isfinite(rest_morph_weights[m])) return At("rest_morph_weights", m) + " is not finite";
+    if (!std::isfinite(rest_morph_weights[m]))
+      return At("rest_morph_weights", m) + " is not finite";
   }
   return {};
 }

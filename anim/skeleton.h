@@ -20,14 +20,14 @@ inline constexpr int kMaxSlots = 1024;
 // (the palette order) is kept separately in joint_slots: glTF files may list joints in any order.
 struct Skeleton {
   // Per slot, parents-first.
-  std::vector<int16_t> parents;         // kNoParent for roots (their parent is the scene root)
-  std::vector<std::string> names;       // glTF node name, or "#<node index>" when unnamed
-  std::vector<int32_t> source_nodes;    // glTF node index of each slot (-1 for generated rigs)
-  std::vector<Transform> rest_pose;     // node's own TRS from the file (its rest local pose)
+  std::vector<int16_t> parents;       // kNoParent for roots (their parent is the scene root)
+  std::vector<std::string> names;     // glTF node name, or "#<node index>" when unnamed
+  std::vector<int32_t> source_nodes;  // glTF node index of each slot (-1 for generated rigs)
+  std::vector<Transform> rest_pose;   // node's own TRS from the file (its rest local pose)
 
   // Per palette entry (skin joint order).
-  std::vector<int16_t> joint_slots;     // slot of each skin joint
-  std::vector<glm::mat4> inverse_binds; // identity when the skin has none
+  std::vector<int16_t> joint_slots;      // slot of each skin joint
+  std::vector<glm::mat4> inverse_binds;  // identity when the skin has none
 
   // Slot of the skinned mesh node (its world matrix is world(meshNode)), or kNoParent when the
   // skeleton has no mesh node, in which case world(meshNode) is the identity.

@@ -12,7 +12,6 @@
 #pragma once
 
 #include <cmath>
-
 #include <glm/gtc/quaternion.hpp>
 
 namespace posecast::anim {

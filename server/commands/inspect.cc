@@ -78,8 +78,9 @@ int RunInspect(Args args) {
   std::printf("animations:\n");
   for (size_t a = 0; a < nodes.clips.size(); ++a) {
     const anim::Clip& clip = nodes.clips[a];
-    std::printf("  %zu: %s  %.3f s [%.6g, %.6g], %d channels\n", a, clip.name.c_str(),
-                static_cast<double>(clip.duration()), static_cast<double>(clip.start_time),
+    // Duration is the last key time (the timeline starts at 0), as glTF tools report it.
+    std::printf("  %zu: %s  %.3f s (keys %.6g .. %.6g), %d channels\n", a, clip.name.c_str(),
+                static_cast<double>(clip.end_time), static_cast<double>(clip.start_time),
                 static_cast<double>(clip.end_time), clip.num_tracks());
     for (const anim::Track& t : clip.tracks) {
       std::printf("      %s (node %d) %s %s, %u keys [%.6g, %.6g]\n",

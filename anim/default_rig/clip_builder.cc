@@ -383,9 +383,9 @@ RawClip Wave(const RawCharacter& c) {
 
 void BuildClips(RawCharacter& c) {
   c.clips.push_back(Idle(c));
-  const Gait walk{"walk", 1.4, 1.0, 50, 26, 0.09, 0.025, 0.01, 0.015, 0.09, 0.04,
+  const Gait walk{"walk", 1.4, 1.0, 100, 52, 0.09, 0.025, 0.01, 0.015, 0.09, 0.04,
                   0.35, 0.25, 0.25, 0.02};
-  const Gait run{"run", 4.0, 0.7, 50, 14, 0.16, 0.05, 0.14, 0.03, 0.14, 0.15,
+  const Gait run{"run", 4.0, 0.7, 100, 28, 0.16, 0.05, 0.14, 0.03, 0.14, 0.15,
                  0.7, 1.2, 0.3, 0.06};
   c.clips.push_back(Locomotion(c, walk));
   c.clips.push_back(Locomotion(c, run));

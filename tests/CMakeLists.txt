@@ -33,3 +33,8 @@ add_subdirectory(fuzz)
 if(POSECAST_BUILD_BENCHMARKS AND NOT POSECAST_FUZZ AND NOT POSECAST_SANITIZE)
   add_subdirectory(bench)
 endif()
+
+if(POSECAST_BUILD_TESTS AND NOT POSECAST_FUZZ)
+  add_test(NAME layering COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/check_layering.sh"
+           "${PROJECT_SOURCE_DIR}")
+endif()

@@ -1,0 +1,7 @@
+# Viewer and CPU skinning tests (client/skinning, client/view).
+posecast_add_test(view_skinning_test SOURCES view_skinning_test.cc
+                  LIBS posecast::skinning posecast::mesh_asset posecast::anim posecast::default_rig
+                       nlohmann_json::nlohmann_json)
+if(TARGET posecast)
+  add_dependencies(view_skinning_test posecast)
+endif()

@@ -1,0 +1,109 @@
+#include "anim/graph/default_graph.h"
+
+namespace posecast::graph {
+
+namespace {
+
+// Walk and run: the default character's clips are one two-step cycle each, the left foot
+// landing at 0 and the right at 0.5, and move at speed_mps 1.4 and 4.0 (their glTF extras), so
+// the blend space places them at those speeds and syncs them by the two foot-down markers.
+constexpr std::string_view kDefaultGraph = R"toml(# posecast default graph for the embedded default character.
+format = "posecast-graph/1"
+rig = "default"
+tick_hz = 60
+max_transitions_per_tick = 1
+
+[params.speed]
+type = "float"
+default = 0.0
+range = [0.0, 8.0]
+
+[params.wave]
+type = "trigger"
+ttl_ticks = 30
+
+[clips.idle]
+source = "idle"
+loop = "repeat"
+
+[clips.walk]
+source = "walk"
+loop = "repeat"
+sync_markers = [0.0, 0.5]
+events = [{ name = "footstep_l", at = 0.0 }, { name = "footstep_r", at = 0.5 }]
+
+[clips.run]
+source = "run"
+loop = "repeat"
+sync_markers = [0.0, 0.5]
+events = [{ name = "footstep_l", at = 0.0 }, { name = "footstep_r", at = 0.5 }]
+
+[clips.wave]
+source = "wave"
+loop = "once"
+
+[masks.upper_body]
+include = [{ joint = "spine_02", taper = 1 }]
+
+[[layers]]
+name = "base"
+machine = "base"
+blend = "override"
+weight = 1.0
+
+[[layers]]
+name = "upper_body"
+machine = "upper_body"
+blend = "override"
+weight = 1.0
+mask = "upper_body"
+
+[machines.base]
+entry = "idle"
+
+[machines.base.states.idle]
+clip = "idle"
+
+[machines.base.states.locomotion]
+blend1d = { by = "speed", samples = [{ clip = "walk", at = 1.4 }, { clip = "run", at = 4.0 }] }
+
+[[machines.base.transitions]]
+from = "idle"
+to = "locomotion"
+when = "speed > 0.1"
+duration_seconds = 0.25
+curve = "smoothstep"
+
+[[machines.base.transitions]]
+from = "locomotion"
+to = "idle"
+when = "speed < 0.05"
+duration_seconds = 0.3
+curve = "smoothstep"
+
+[machines.upper_body]
+entry = "none"
+
+[machines.upper_body.states.none]
+
+[machines.upper_body.states.wave]
+clip = "wave"
+
+[[machines.upper_body.transitions]]
+from = "none"
+to = "wave"
+when = "consume(wave)"
+duration_seconds = 0.2
+
+[[machines.upper_body.transitions]]
+from = "wave"
+to = "none"
+exit_time_normalized = 1.0
+duration_seconds = 0.2
+)toml";
+
+}  // namespace
+
+std::string_view DefaultGraphToml() { return kDefaultGraph; }
+
+}  // namespace posecast::graph

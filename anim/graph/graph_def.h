@@ -1,0 +1,147 @@
+// A loaded, validated, rig-bound animation graph (immutable; shared by every instance).
+// Built only by LoadGraph (graph_loader.h); the semantics are written down in anim/README.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "anim/clip.h"
+#include "anim/graph/expression.h"
+#include "anim/skeleton.h"
+
+namespace posecast::graph {
+
+inline constexpr int kMaxTriggers = 64;       // triggers are bits of one uint64
+inline constexpr int kMaxActiveStates = 4;    // per machine: 1 settled + up to 3 crossfades
+inline constexpr int kMaxEventsPerTick = 64;  // further events of one tick are counted, dropped
+inline constexpr int kMaxTransitionsPerTickLimit = 8;
+
+// A rig the graph is bound to: one skeleton (one skin) and its clips.
+struct Rig {
+  anim::Skeleton skeleton;
+  std::vector<anim::Clip> clips;
+};
+
+struct ParamDef {
+  ParamSignature signature;
+  Value default_value;
+  bool has_range = false;
+  float min = 0.0f, max = 0.0f;  // float, int and vec2 (per component)
+  float smooth_seconds = 0.0f;   // float/vec2 half-life; 0 = no smoothing
+  float smooth_alpha = 1.0f;     // 1 - 2^(-dt / half-life), fixed at load
+  int ttl_ticks = 0;             // trigger: ticks an unconsumed trigger stays pending
+};
+
+enum class LoopMode : uint8_t { kOnce, kRepeat, kPingPong };
+
+struct EventDef {
+  std::string name;
+  double at = 0.0;  // normalised clip time [0, 1]
+  int source = 0;   // global declaration order of the event (sort key)
+};
+
+struct ClipDef {
+  std::string name;  // the graph's own id
+  int rig_clip = 0;  // index into Rig::clips
+  float speed = 1.0f;
+  LoopMode loop = LoopMode::kRepeat;
+  double cycle_offset = 0.0;         // normalised
+  std::vector<double> sync_markers;  // normalised, strictly increasing, in [0, 1)
+  std::vector<EventDef> events;
+  double duration = 0.0;  // seconds on the file timeline (> 0)
+  float start_time = 0.0f;
+};
+
+enum class MotionKind : uint8_t { kEmpty, kClip, kBlend1D, kBlend2D, kMachine };
+
+struct BlendSample {
+  int clip = 0;
+  float at[2] = {0.0f, 0.0f};
+};
+
+struct Motion {
+  MotionKind kind = MotionKind::kEmpty;
+  int clip = -1;                      // kClip
+  Expression axis;                    // kBlend1D: float; kBlend2D: vec2
+  std::vector<BlendSample> samples;   // kBlend1D: sorted by at[0]
+  std::vector<std::array<int, 3>> triangles;  // kBlend2D: Delaunay triangulation of samples
+  bool marker_sync = false;           // every sample's clip has the same number of markers
+  int machine = -1;                   // kMachine
+  bool loops = true;                  // false when every clip is kOnce (normalised time ends)
+};
+
+struct StateDef {
+  std::string name;
+  std::vector<std::string> tags;
+  Motion motion;
+  float speed = 1.0f;
+};
+
+enum class Curve : uint8_t { kLinear, kSmoothStep, kEaseIn, kEaseOut };
+enum class Interrupt : uint8_t { kNone, kAny, kHigherPriority };
+
+struct TransitionDef {
+  std::string name;           // "<from>-><to>" unless named
+  std::vector<bool> from;     // per state of the machine
+  bool from_explicit_self = false;
+  int to = 0;
+  Expression when;            // empty = true
+  double exit_normalized = -1.0;  // < 0: none
+  double exit_seconds = -1.0;     // < 0: none
+  double duration = 0.0;          // seconds
+  Curve curve = Curve::kLinear;
+  Interrupt interrupt = Interrupt::kAny;
+  int priority = 0;
+  int declaration = 0;
+};
+
+struct MachineDef {
+  std::string name;
+  std::vector<StateDef> states;
+  int entry = 0;
+  std::vector<TransitionDef> transitions;  // sorted: priority high first, then declaration
+};
+
+struct LayerDef {
+  std::string name;
+  int machine = 0;
+  bool additive = false;
+  Expression weight;        // float, clamped to [0, 1] each tick
+  std::vector<float> mask;  // per skeleton slot; empty = 1 everywhere
+};
+
+// Machines are instantiated as a tree: every layer's root machine, and every state whose motion
+// is a nested machine, gets its own runtime machine slot, numbered depth-first.
+struct MachineSlotDef {
+  int machine = 0;
+  int parent_slot = -1;
+  std::vector<int> child_slot;  // per state: slot of its nested machine, or -1
+  int layer = 0;
+  // Names used in reports: states "outer/inner" below a layer's root machine, transitions
+  // "<layer>:<outer state>/<transition name>" (the prefix only for nested machines).
+  std::vector<std::string> state_labels;       // per state
+  std::vector<std::string> transition_labels;  // per transition (sorted order)
+  int report_capacity = 1;  // leaf states this slot can report at once
+};
+
+struct GraphDef {
+  std::string source_label;  // file name used in messages
+  int tick_hz = 60;
+  double dt = 1.0 / 60.0;
+  int max_transitions_per_tick = 1;
+  std::vector<ParamDef> params;
+  std::vector<ClipDef> clips;
+  std::vector<MachineDef> machines;
+  std::vector<LayerDef> layers;
+  std::vector<MachineSlotDef> machine_slots;
+  std::vector<int> layer_slot;  // machine slot of each layer's root
+  int pose_buffers = 0;         // scratch poses an instance needs (computed at load)
+  std::shared_ptr<const Rig> rig;
+
+  int FindParam(std::string_view name) const;
+};
+
+}  // namespace posecast::graph

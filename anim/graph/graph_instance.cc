@@ -1,0 +1,438 @@
+// Per-tick machine logic of a GraphInstance: inputs, smoothing, transitions, triggers, events.
+// Pose evaluation is in graph_pose.cc. The order of work is written down in anim/README.md.
+#include "anim/graph/graph_instance.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "anim/graph/blend_space.h"
+#include "anim/graph/clip_time.h"
+
+namespace posecast::graph {
+
+GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
+    : graph_(std::move(graph)), skeleton_(&graph_->rig->skeleton) {
+  const GraphDef& g = *graph_;
+  for (const ParamDef& p : g.params) {
+    values_.push_back(p.default_value);
+  }
+  targets_ = values_;
+  trigger_age_.assign(kMaxTriggers, 0);
+  trigger_ttl_.assign(kMaxTriggers, 1);
+  for (const ParamDef& p : g.params) {
+    if (p.signature.type == ValueType::kTrigger) trigger_ttl_[p.signature.trigger_bit] = p.ttl_ticks;
+  }
+  machines_.resize(g.machine_slots.size());
+  transitions_this_tick_.assign(g.machine_slots.size(), 0);
+  const int slots = skeleton_->num_slots();
+  pose_pool_.resize(static_cast<size_t>(g.pose_buffers) * slots);
+  for (const ClipDef& clip : g.clips) {
+    anim::SamplingContext context;
+    context.Resize(g.rig->clips[clip.rig_clip].num_tracks());
+    sampling_.push_back(std::move(context));
+  }
+  size_t most_samples = 1;
+  for (const MachineDef& m : g.machines) {
+    for (const StateDef& s : m.states) most_samples = std::max(most_samples, s.motion.samples.size());
+  }
+  blend_weights_.assign(most_samples, 0.0f);
+  blend_layers_.resize(most_samples);
+  models_.resize(slots);
+  palette_.resize(skeleton_->num_joints());
+  events_.resize(kMaxEventsPerTick);
+  const size_t transitions_cap =
+      g.machine_slots.size() * static_cast<size_t>(kMaxActiveStates + g.max_transitions_per_tick);
+  started_.resize(transitions_cap);
+  finished_.resize(transitions_cap);
+  layer_weights_.assign(g.layers.size(), 0.0f);
+  size_t total = 0;
+  for (size_t l = 0; l < g.layers.size(); ++l) {
+    report_begin_.push_back(total);
+    report_count_.push_back(0);
+    total += g.machine_slots[g.layer_slot[l]].report_capacity;
+  }
+  reported_.resize(total);
+  // Root machines enter their entry state on the first evaluated tick (see StepMachine).
+  for (size_t slot = 0; slot < g.machine_slots.size(); ++slot) {
+    if (g.machine_slots[slot].parent_slot < 0) {
+      MachineState& m = machines_[slot];
+      m.count = 1;
+      m.stack[0] = ActiveState{};
+      m.stack[0].state = static_cast<int16_t>(g.machines[g.machine_slots[slot].machine].entry);
+      m.last_tick = -1;  // marks "entered, entry events not yet emitted"
+    }
+  }
+}
+
+SetStatus GraphInstance::SetParam(int param, Value value) {
+  if (param < 0 || param >= static_cast<int>(graph_->params.size())) return SetStatus::kUnknown;
+  const ParamDef& p = graph_->params[param];
+  SetStatus status = SetStatus::kOk;
+  auto clamp = [&](float v) {
+    if (!std::isfinite(v)) {
+      status = SetStatus::kClamped;
+      return p.default_value.x;
+    }
+    if (p.has_range && (v < p.min || v > p.max)) {
+      status = SetStatus::kClamped;
+      return std::clamp(v, p.min, p.max);
+    }
+    return v;
+  };
+  Value& target = targets_[param];
+  switch (p.signature.type) {
+    case ValueType::kFloat:
+      target.x = clamp(value.x);
+      break;
+    case ValueType::kVec2:
+      target.x = clamp(value.x);
+      target.y = clamp(value.y);
+      break;
+    case ValueType::kInt:
+      if (p.has_range && (value.i < p.min || value.i > p.max)) {
+        status = SetStatus::kClamped;
+        value.i = static_cast<int32_t>(
+            std::clamp(static_cast<float>(value.i), p.min, p.max));
+      }
+      target.i = value.i;
+      break;
+    case ValueType::kBool:
+      target.i = value.i != 0 ? 1 : 0;
+      break;
+    case ValueType::kEnum: {
+      const int n = static_cast<int>(p.signature.enum_values.size());
+      if (value.i < 0 || value.i >= n) {
+        status = SetStatus::kClamped;
+        value.i = std::clamp(value.i, 0, n - 1);
+      }
+      target.i = value.i;
+      break;
+    }
+    case ValueType::kTrigger:
+      return SetStatus::kWrongType;
+  }
+  return status;
+}
+
+SetStatus GraphInstance::SetFloat(int param, float value) {
+  if (param < 0 || param >= static_cast<int>(graph_->params.size())) return SetStatus::kUnknown;
+  if (graph_->params[param].signature.type != ValueType::kFloat) return SetStatus::kWrongType;
+  Value v;
+  v.x = value;
+  return SetParam(param, v);
+}
+
+SetStatus GraphInstance::Fire(int param) {
+  if (param < 0 || param >= static_cast<int>(graph_->params.size())) return SetStatus::kUnknown;
+  const ParamSignature& sig = graph_->params[param].signature;
+  if (sig.type != ValueType::kTrigger) return SetStatus::kWrongType;
+  pending_triggers_ |= uint64_t{1} << sig.trigger_bit;
+  trigger_age_[sig.trigger_bit] = 0;
+  return SetStatus::kOk;
+}
+
+bool GraphInstance::trigger_pending(int param) const {
+  const ParamSignature& sig = graph_->params[param].signature;
+  return sig.type == ValueType::kTrigger && (pending_triggers_ >> sig.trigger_bit & 1) != 0;
+}
+
+// Exponential approach with the half-life fixed at load: v += (target - v) * alpha.
+void GraphInstance::SmoothParams() {
+  for (size_t i = 0; i < values_.size(); ++i) {
+    const ParamDef& p = graph_->params[i];
+    Value& v = values_[i];
+    const Value& t = targets_[i];
+    if (p.smooth_alpha < 1.0f) {
+      v.x = v.x + (t.x - v.x) * p.smooth_alpha;
+      v.y = v.y + (t.y - v.y) * p.smooth_alpha;
+    } else {
+      v = t;
+    }
+  }
+}
+
+EvalContext GraphInstance::Context(const ActiveState* active, uint64_t* consumed) const {
+  EvalContext ctx;
+  ctx.params = values_;
+  ctx.pending_triggers = pending_triggers_;
+  ctx.consumed = consumed;
+  if (active != nullptr) {
+    ctx.state_time = active->elapsed;
+    ctx.normalized_time = active->phase;
+  }
+  return ctx;
+}
+
+void GraphInstance::Advance(int ticks) {
+  const GraphDef& g = *graph_;
+  ticks = std::max(ticks, 1);
+  const int64_t tick = next_tick_ + ticks - 1;
+  next_tick_ = tick + 1;
+  num_events_ = 0;
+  dropped_events_ = 0;
+  num_started_ = 0;
+  num_finished_ = 0;
+  SmoothParams();
+  std::fill(transitions_this_tick_.begin(), transitions_this_tick_.end(), 0);
+  for (size_t l = 0; l < g.layers.size(); ++l) StepMachine(g.layer_slot[l], tick, ticks);
+  // Triggers nobody consumed this tick age; they expire after ttl_ticks evaluated ticks.
+  for (int bit = 0; bit < kMaxTriggers; ++bit) {
+    const uint64_t mask = uint64_t{1} << bit;
+    if ((pending_triggers_ & mask) == 0) continue;
+    trigger_age_[bit] += ticks;
+    if (trigger_age_[bit] >= trigger_ttl_[bit]) pending_triggers_ &= ~mask;
+  }
+  EvaluatePose();
+  SortEvents();
+}
+
+double GraphInstance::PhaseRate(const StateDef& state) {
+  const Motion& motion = state.motion;
+  const auto& clips = graph_->clips;
+  switch (motion.kind) {
+    case MotionKind::kClip: {
+      const ClipDef& c = clips[motion.clip];
+      return c.speed * static_cast<double>(state.speed) / c.duration;
+    }
+    case MotionKind::kBlend1D:
+    case MotionKind::kBlend2D: {
+      BlendWeights(motion);
+      // Weighted cycle rate: the blended clips share one phase, so together they take the
+      // weight-averaged cycle time (the standard sync-group rule).
+      double rate = 0.0;
+      for (size_t i = 0; i < motion.samples.size(); ++i) {
+        const ClipDef& c = clips[motion.samples[i].clip];
+        rate += blend_weights_[i] * (c.speed / c.duration);
+      }
+      return rate * state.speed;
+    }
+    default:
+      return 0.0;
+  }
+}
+
+// Writes the blend weights of `motion` (at the current parameters) into blend_weights_ and
+// returns the leader: the sample with the largest weight, lowest index on ties.
+int GraphInstance::BlendWeights(const Motion& motion) {
+  const size_t n = motion.samples.size();
+  std::span<float> w(blend_weights_.data(), n);
+  const EvalContext ctx = Context(nullptr, nullptr);
+  if (motion.kind == MotionKind::kBlend1D) {
+    float positions[64];
+    const size_t count = std::min<size_t>(n, 64);
+    for (size_t i = 0; i < count; ++i) positions[i] = motion.samples[i].at[0];
+    Blend1DWeights(std::span<const float>(positions, count), motion.axis.EvaluateNumber(ctx), w);
+  } else {
+    Point2 points[64];
+    const size_t count = std::min<size_t>(n, 64);
+    for (size_t i = 0; i < count; ++i) points[i] = {motion.samples[i].at[0], motion.samples[i].at[1]};
+    const Value v = motion.axis.Evaluate(ctx);
+    Blend2DWeights(std::span<const Point2>(points, count), motion.triangles, {v.x, v.y}, w);
+  }
+  int leader = 0;
+  for (size_t i = 1; i < n; ++i) {
+    if (w[i] > w[leader]) leader = static_cast<int>(i);
+  }
+  return leader;
+}
+
+void GraphInstance::ResetMachine(int slot, int64_t tick) {
+  const GraphDef& g = *graph_;
+  MachineState& m = machines_[slot];
+  m.count = 0;
+  EnterState(slot, g.machines[g.machine_slots[slot].machine].entry, -1, tick);
+}
+
+// Pushes `state` on the machine's stack (fading in over the transition's duration) and emits
+// events that sit exactly at its start.
+void GraphInstance::EnterState(int slot, int state, int transition, int64_t tick) {
+  const GraphDef& g = *graph_;
+  const MachineSlotDef& slot_def = g.machine_slots[slot];
+  const MachineDef& machine = g.machines[slot_def.machine];
+  MachineState& m = machines_[slot];
+  ActiveState active;
+  active.state = static_cast<int16_t>(state);
+  active.transition = static_cast<int16_t>(transition);
+  if (transition >= 0) {
+    const TransitionDef& tr = machine.transitions[transition];
+    active.fade_duration = tr.duration;
+    active.fade_weight = tr.duration > 0.0 ? 0.0f : 1.0f;
+  }
+  if (m.count == 0 || active.fade_weight >= 1.0f) {
+    m.count = 0;
+  }
+  m.stack[m.count++] = active;
+  m.last_tick = tick;
+  if (transition >= 0 && active.fade_weight >= 1.0f && num_finished_ < finished_.size()) {
+    finished_[num_finished_++] = &slot_def.transition_labels[transition];
+  }
+  EmitEvents(slot, m.stack[m.count - 1], 0.0, 0.0, true, tick, 1);
+  const int child = slot_def.child_slot[state];
+  if (child >= 0) ResetMachine(child, tick);
+}
+
+void GraphInstance::StepMachine(int slot, int64_t tick, int ticks) {
+  const GraphDef& g = *graph_;
+  const MachineSlotDef& slot_def = g.machine_slots[slot];
+  MachineState& m = machines_[slot];
+  if (m.last_tick == -1) {  // a root machine's first tick: entered now, nothing to advance
+    m.last_tick = tick;
+    EmitEvents(slot, m.stack[0], 0.0, 0.0, true, tick, 1);
+    const int child = slot_def.child_slot[m.stack[0].state];
+    if (child >= 0) ResetMachine(child, tick);
+  } else if (m.last_tick < tick) {
+    const int elapsed_ticks = static_cast<int>(std::min<int64_t>(tick - m.last_tick, 1 << 30));
+    for (int i = 0; i < m.count; ++i) AdvanceActive(slot, m.stack[i], tick, elapsed_ticks);
+    m.last_tick = tick;
+    // The newest completed fade settles the machine: everything below it is gone.
+    for (int i = m.count - 1; i >= 1; --i) {
+      if (m.stack[i].fade_weight < 1.0f) continue;
+      if (num_finished_ < finished_.size()) {
+        finished_[num_finished_++] = &slot_def.transition_labels[m.stack[i].transition];
+      }
+      for (int j = i; j < m.count; ++j) m.stack[j - i] = m.stack[j];
+      m.count -= i;
+      break;
+    }
+  }
+  while (transitions_this_tick_[slot] < g.max_transitions_per_tick &&
+         EvaluateTransitions(slot, tick)) {
+    ++transitions_this_tick_[slot];
+  }
+  // Nested machines below every active state (a state entered this tick was reset already).
+  for (int i = 0; i < m.count; ++i) {
+    const int child = slot_def.child_slot[m.stack[i].state];
+    if (child >= 0) StepMachine(child, tick, ticks);
+  }
+}
+
+void GraphInstance::AdvanceActive(int slot, ActiveState& active, int64_t tick, int ticks) {
+  const GraphDef& g = *graph_;
+  const MachineDef& machine = g.machines[g.machine_slots[slot].machine];
+  const double seconds = g.dt * ticks;
+  const double from = active.phase;
+  active.elapsed += seconds;
+  active.phase += PhaseRate(machine.states[active.state]) * seconds;
+  if (active.fade_duration > 0.0 && active.fade_weight < 1.0f) {
+    active.fade_elapsed += seconds;
+    const double u = std::min(1.0, active.fade_elapsed / active.fade_duration);
+    const TransitionDef& tr = machine.transitions[active.transition];
+    double w = u;
+    switch (tr.curve) {
+      case Curve::kLinear: w = u; break;
+      case Curve::kSmoothStep: w = u * u * (3.0 - 2.0 * u); break;
+      case Curve::kEaseIn: w = u * u; break;
+      case Curve::kEaseOut: w = 1.0 - (1.0 - u) * (1.0 - u); break;
+    }
+    active.fade_weight = u >= 1.0 ? 1.0f : static_cast<float>(w);
+  }
+  EmitEvents(slot, active, from, active.phase, false, tick, ticks);
+}
+
+// Takes the first transition (priority, then declaration order) out of the top state whose
+// exit time has passed and whose condition holds, if the running fade allows interruption.
+bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
+  const GraphDef& g = *graph_;
+  const MachineDef& machine = g.machines[g.machine_slots[slot].machine];
+  MachineState& m = machines_[slot];
+  const ActiveState& top = m.stack[m.count - 1];
+  const TransitionDef* running =
+      m.count > 1 && top.transition >= 0 ? &machine.transitions[top.transition] : nullptr;
+  if (running != nullptr && running->interrupt == Interrupt::kNone) return false;
+  for (size_t t = 0; t < machine.transitions.size(); ++t) {
+    const TransitionDef& tr = machine.transitions[t];
+    if (!tr.from[top.state]) continue;
+    if (tr.to == top.state && !tr.from_explicit_self) continue;
+    if (running != nullptr && running->interrupt == Interrupt::kHigherPriority &&
+        tr.priority <= running->priority) {
+      continue;
+    }
+    // Times accumulate tick by tick in doubles; an exit time reached up to that rounding counts.
+    constexpr double kTimeTolerance = 1e-9;
+    if (tr.exit_normalized >= 0.0 && top.phase + kTimeTolerance < tr.exit_normalized) continue;
+    if (tr.exit_seconds >= 0.0 && top.elapsed + kTimeTolerance < tr.exit_seconds) continue;
+    uint64_t consumed = 0;
+    if (!tr.when.empty() && !tr.when.EvaluateBool(Context(&top, &consumed))) continue;
+    if (m.count == kMaxActiveStates && tr.duration > 0.0) return false;  // stack full: wait
+    pending_triggers_ &= ~consumed;
+    if (num_started_ < started_.size()) {
+      started_[num_started_++] = &g.machine_slots[slot].transition_labels[t];
+    }
+    EnterState(slot, tr.to, static_cast<int>(t), tick);
+    return true;
+  }
+  return false;
+}
+
+// Events of the clip that leads the state (a clip state's clip, a blend space's heaviest
+// sample), for every crossing while its phase moved over (from, to] during `ticks` ticks ending
+// at `tick`. A crossing at fraction f of the step happened at tick - ticks + f * ticks.
+void GraphInstance::EmitEvents(int slot, const ActiveState& active, double from_phase,
+                               double to_phase, bool include_from, int64_t tick, int ticks) {
+  const GraphDef& g = *graph_;
+  const StateDef& state = g.machines[g.machine_slots[slot].machine].states[active.state];
+  const Motion& motion = state.motion;
+  int clip_index = -1;
+  bool marker_sync = false;
+  if (motion.kind == MotionKind::kClip) {
+    clip_index = motion.clip;
+  } else if (motion.kind == MotionKind::kBlend1D || motion.kind == MotionKind::kBlend2D) {
+    clip_index = motion.samples[BlendWeights(motion)].clip;
+    marker_sync = motion.marker_sync;
+  }
+  if (clip_index < 0) return;
+  const ClipDef& clip = g.clips[clip_index];
+  if (clip.events.empty()) return;
+  if (include_from) {
+    from_phase = active.phase;
+    to_phase = active.phase;
+  }
+  const double from = PhaseToClipCycles(clip, marker_sync, from_phase) + clip.cycle_offset;
+  const double to = PhaseToClipCycles(clip, marker_sync, to_phase) + clip.cycle_offset;
+  const double span = to_phase - from_phase;
+  const uint32_t layer = static_cast<uint32_t>(g.machine_slots[slot].layer);
+  for (const EventDef& event : clip.events) {
+    const int room = static_cast<int>(events_.size() - num_events_);
+    dropped_events_ += ForEachCrossing(clip.loop, event.at, from, to, include_from, room,
+                                       [&](double cycles) {
+      double f = 1.0;
+      if (span > 0.0) {
+        const double p = ClipCyclesToPhase(clip, marker_sync, cycles - clip.cycle_offset);
+        f = std::clamp((p - from_phase) / span, 0.0, 1.0);
+      }
+      if (include_from) f = 0.0;
+      double at = static_cast<double>(tick - ticks) + f * ticks + (include_from ? ticks : 0);
+      // Crossings that land on a tick boundary up to accumulated rounding belong to that tick.
+      if (std::fabs(at - std::round(at)) < 1e-9) at = std::round(at);
+      GraphEvent& e = events_[num_events_++];
+      e.name = &event.name;
+      e.tick = static_cast<int64_t>(std::floor(at));
+      e.sub_tick = static_cast<float>(at - std::floor(at));
+      if (e.sub_tick >= 1.0f) {  // float rounding of a fraction just below 1
+        e.sub_tick = 0.0f;
+        ++e.tick;
+      }
+      e.source = layer << 20 | static_cast<uint32_t>(event.source & 0xFFFFF);
+    });
+  }
+}
+
+void GraphInstance::SortEvents() {
+  // Insertion sort: stable, allocation-free, and event counts per tick are small.
+  for (size_t i = 1; i < num_events_; ++i) {
+    const GraphEvent e = events_[i];
+    size_t j = i;
+    auto before = [](const GraphEvent& a, const GraphEvent& b) {
+      if (a.tick != b.tick) return a.tick < b.tick;
+      if (a.sub_tick != b.sub_tick) return a.sub_tick < b.sub_tick;
+      return a.source < b.source;
+    };
+    while (j > 0 && before(e, events_[j - 1])) {
+      events_[j] = events_[j - 1];
+      --j;
+    }
+    events_[j] = e;
+  }
+}
+
+}  // namespace posecast::graph

@@ -1,0 +1,145 @@
+// One running graph for one entity. Every buffer is sized in the constructor; Tick/Advance,
+// SetParam and Fire never allocate. The whole mutable state is plain data (parameters,
+// trigger ages, machine stacks) so it can be snapshotted later. Semantics: anim/README.md.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "anim/graph/graph_def.h"
+#include "anim/blending_job.h"
+#include "anim/sampling_job.h"
+#include "anim/transform.h"
+
+namespace posecast::graph {
+
+// One entry of a machine's active stack: entry 0 is the settled state, entry i > 0 fades in
+// over everything below it.
+struct ActiveState {
+  int16_t state = 0;
+  int16_t transition = -1;   // sorted transition index that entered it (-1: entry state)
+  double elapsed = 0.0;      // seconds since entered (state_time())
+  double phase = 0.0;        // unwrapped normalised time (normalized_time())
+  double fade_elapsed = 0.0;
+  double fade_duration = 0.0;
+  float fade_weight = 1.0f;  // curve(fade_elapsed / fade_duration)
+};
+
+struct MachineState {
+  ActiveState stack[kMaxActiveStates];
+  int count = 0;
+  int64_t last_tick = 0;  // tick at which it was last stepped or (re)entered
+};
+
+struct GraphEvent {
+  const std::string* name = nullptr;  // owned by the GraphDef
+  int64_t tick = 0;
+  float sub_tick = 0.0f;  // [0, 1)
+  uint32_t source = 0;    // layer * 2^20 + event declaration index
+};
+
+struct ReportedState {
+  const std::string* name = nullptr;
+  float weight = 0.0f;
+};
+
+struct LayerReport {
+  float weight = 0.0f;
+  std::span<const ReportedState> states;
+};
+
+enum class SetStatus : uint8_t { kOk, kClamped, kWrongType, kUnknown };
+
+class GraphInstance {
+ public:
+  explicit GraphInstance(std::shared_ptr<const GraphDef> graph);
+
+  const GraphDef& graph() const { return *graph_; }
+
+  // Inputs, applied at the next tick. Values outside a parameter's range are clamped (kClamped).
+  // Enum values are indices; bools are 0/1 in Value::i.
+  SetStatus SetParam(int param, Value value);
+  SetStatus SetFloat(int param, float value);
+  // Fires a trigger (re-firing a pending one restarts its age).
+  SetStatus Fire(int param);
+
+  // Evaluates the next tick. Advance(n) evaluates the tick n ticks later, as if the n - 1 ticks
+  // in between were skipped: time moves by n ticks in one step, events keep their exact ticks.
+  void Tick() { Advance(1); }
+  void Advance(int ticks);
+
+  // Index of the tick last evaluated (-1 before the first).
+  int64_t tick() const { return next_tick_ - 1; }
+  std::span<const glm::mat4> palette() const { return palette_; }
+  std::span<const anim::Transform> local_pose() const;
+  std::span<const GraphEvent> events() const { return {events_.data(), num_events_}; }
+  int dropped_events() const { return dropped_events_; }
+  std::span<const std::string* const> started() const { return {started_.data(), num_started_}; }
+  std::span<const std::string* const> finished() const {
+    return {finished_.data(), num_finished_};
+  }
+  LayerReport layer_report(int layer) const;
+  const Value& param_value(int param) const { return values_[param]; }
+  bool trigger_pending(int param) const;
+  const MachineState& machine_state(int slot) const { return machines_[slot]; }
+
+  // FNV-1a 64 over the palette: per joint in skin order, its 3x4 (top three rows of each column,
+  // column by column) as float32 little-endian bytes.
+  uint64_t PoseHash() const;
+
+ private:
+  void SmoothParams();
+  void EvaluatePose();
+  void StepMachine(int slot, int64_t tick, int ticks);
+  void AdvanceActive(int slot, ActiveState& active, int64_t tick, int ticks);
+  double PhaseRate(const StateDef& state);
+  void EnterState(int slot, int state, int transition, int64_t tick);
+  void ResetMachine(int slot, int64_t tick);
+  bool EvaluateTransitions(int slot, int64_t tick);
+  void EmitEvents(int slot, const ActiveState& active, double from_phase, double to_phase,
+                  bool include_from, int64_t tick, int ticks);
+  void EvaluateMachinePose(int slot, std::span<const anim::Transform> underlay,
+                           std::span<anim::Transform> out, int scratch);
+  void EvaluateStatePose(int slot, const ActiveState& active,
+                         std::span<const anim::Transform> underlay,
+                         std::span<anim::Transform> out, int scratch);
+  void SampleClip(int clip, double cycles, std::span<anim::Transform> out);
+  int BlendWeights(const Motion& motion);
+  void ReportMachine(int slot, float weight, int layer);
+  void SortEvents();
+  std::span<anim::Transform> Buffer(int index);
+  EvalContext Context(const ActiveState* active, uint64_t* consumed) const;
+
+  std::shared_ptr<const GraphDef> graph_;
+  const anim::Skeleton* skeleton_;
+  int64_t next_tick_ = 0;
+
+  std::vector<Value> values_;   // smoothed values read by expressions
+  std::vector<Value> targets_;  // last values set
+  uint64_t pending_triggers_ = 0;
+  std::vector<int32_t> trigger_age_;  // per trigger bit
+  std::vector<int> trigger_ttl_;      // per trigger bit
+  std::vector<MachineState> machines_;
+  std::vector<int> transitions_this_tick_;  // per machine slot
+
+  std::vector<anim::Transform> pose_pool_;  // graph.pose_buffers poses
+  std::vector<anim::SamplingContext> sampling_;  // per ClipDef
+  std::vector<float> blend_weights_;
+  std::vector<anim::BlendLayer> blend_layers_;  // blend-space inputs
+  std::vector<glm::mat4> models_;
+  std::vector<glm::mat4> palette_;
+
+  std::vector<GraphEvent> events_;
+  size_t num_events_ = 0;
+  int dropped_events_ = 0;
+  std::vector<const std::string*> started_, finished_;
+  size_t num_started_ = 0, num_finished_ = 0;
+  std::vector<float> layer_weights_;
+  std::vector<ReportedState> reported_;       // all layers, fixed ranges
+  std::vector<size_t> report_begin_, report_count_;
+};
+
+}  // namespace posecast::graph

@@ -1,0 +1,212 @@
+// Pose evaluation of a GraphInstance: sample each layer's machine, crossfade stacked states by
+// slerp, compose layers (override or additive, per-joint mask), FK, palettes, hash, reports.
+#include <algorithm>
+#include <cstring>
+
+#include "anim/blending_job.h"
+#include "anim/graph/clip_time.h"
+#include "anim/graph/graph_instance.h"
+#include "anim/local_to_model_job.h"
+#include "anim/palette_job.h"
+#include "anim/slerp.h"
+
+namespace posecast::graph {
+namespace {
+
+// a -> b by u in [0, 1]: lerp for translation and scale, the short-way slerp for rotation.
+anim::Transform Crossfade(const anim::Transform& a, const anim::Transform& b, float u) {
+  anim::Transform r;
+  r.translation = a.translation + (b.translation - a.translation) * u;
+  r.rotation = anim::SlerpShortWay(a.rotation, b.rotation, u);
+  r.scale = a.scale + (b.scale - a.scale) * u;
+  return r;
+}
+
+}  // namespace
+
+std::span<anim::Transform> GraphInstance::Buffer(int index) {
+  const size_t slots = static_cast<size_t>(skeleton_->num_slots());
+  return std::span<anim::Transform>(pose_pool_.data() + index * slots, slots);
+}
+
+std::span<const anim::Transform> GraphInstance::local_pose() const {
+  return std::span<const anim::Transform>(pose_pool_.data(), skeleton_->num_slots());
+}
+
+void GraphInstance::SampleClip(int clip, double cycles, std::span<anim::Transform> out) {
+  const ClipDef& c = graph_->clips[clip];
+  const double normalized = WrapNormalized(c.loop, cycles + c.cycle_offset);
+  anim::SamplingJob job;
+  job.skeleton = skeleton_;
+  job.clip = &graph_->rig->clips[c.rig_clip];
+  job.time = static_cast<float>(c.start_time + normalized * c.duration);
+  job.context = &sampling_[clip];
+  job.output = out;
+  job.Run();
+}
+
+void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
+                                      std::span<const anim::Transform> underlay,
+                                      std::span<anim::Transform> out, int scratch) {
+  const GraphDef& g = *graph_;
+  const MachineSlotDef& slot_def = g.machine_slots[slot];
+  const Motion& motion = g.machines[slot_def.machine].states[active.state].motion;
+  switch (motion.kind) {
+    case MotionKind::kEmpty:
+      std::copy(underlay.begin(), underlay.end(), out.begin());
+      return;
+    case MotionKind::kClip:
+      SampleClip(motion.clip, active.phase, out);
+      return;
+    case MotionKind::kMachine:
+      EvaluateMachinePose(slot_def.child_slot[active.state], underlay, out, scratch);
+      return;
+    case MotionKind::kBlend1D:
+    case MotionKind::kBlend2D: {
+      BlendWeights(motion);
+      int used = 0;
+      for (size_t i = 0; i < motion.samples.size(); ++i) {
+        if (blend_weights_[i] <= 0.0f) continue;
+        const ClipDef& clip = g.clips[motion.samples[i].clip];
+        std::span<anim::Transform> pose = Buffer(scratch + used);
+        SampleClip(motion.samples[i].clip,
+                   PhaseToClipCycles(clip, motion.marker_sync, active.phase), pose);
+        blend_layers_[used].pose = pose;
+        blend_layers_[used].weight = blend_weights_[i];
+        ++used;
+      }
+      anim::BlendingJob job;
+      job.layers = std::span<const anim::BlendLayer>(blend_layers_.data(), used);
+      job.rest_pose = skeleton_->rest_pose;
+      job.output = out;
+      job.Run();
+      return;
+    }
+  }
+}
+
+// Entry 0 of the stack, then each later entry crossfaded over the result by its fade weight: an
+// interrupted fade keeps playing underneath, so interrupting blends from the live output.
+void GraphInstance::EvaluateMachinePose(int slot, std::span<const anim::Transform> underlay,
+                                        std::span<anim::Transform> out, int scratch) {
+  const MachineState& m = machines_[slot];
+  if (m.count == 0) {
+    std::copy(underlay.begin(), underlay.end(), out.begin());
+    return;
+  }
+  EvaluateStatePose(slot, m.stack[0], underlay, out, scratch);
+  for (int i = 1; i < m.count; ++i) {
+    std::span<anim::Transform> incoming = Buffer(scratch);
+    EvaluateStatePose(slot, m.stack[i], underlay, incoming, scratch + 1);
+    const float u = m.stack[i].fade_weight;
+    for (size_t s = 0; s < out.size(); ++s) out[s] = Crossfade(out[s], incoming[s], u);
+  }
+}
+
+void GraphInstance::EvaluatePose() {
+  const GraphDef& g = *graph_;
+  std::span<anim::Transform> accumulated = Buffer(0);
+  std::span<anim::Transform> layer_pose = Buffer(1);
+  const std::span<const anim::Transform> rest = skeleton_->rest_pose;
+  std::copy(rest.begin(), rest.end(), accumulated.begin());
+  const EvalContext ctx = Context(nullptr, nullptr);
+  for (size_t l = 0; l < g.layers.size(); ++l) {
+    const LayerDef& layer = g.layers[l];
+    const float weight = std::clamp(layer.weight.EvaluateNumber(ctx), 0.0f, 1.0f);
+    layer_weights_[l] = weight;
+    report_count_[l] = 0;
+    ReportMachine(g.layer_slot[l], 1.0f, static_cast<int>(l));
+    const std::span<const anim::Transform> underlay =
+        layer.additive ? rest : std::span<const anim::Transform>(accumulated);
+    EvaluateMachinePose(g.layer_slot[l], underlay, layer_pose, 2);
+    for (size_t s = 0; s < accumulated.size(); ++s) {
+      const float w = layer.mask.empty() ? weight : weight * layer.mask[s];
+      if (w <= 0.0f) continue;
+      anim::Transform& a = accumulated[s];
+      const anim::Transform& p = layer_pose[s];
+      if (!layer.additive) {
+        a = Crossfade(a, p, w);
+        continue;
+      }
+      // Additive: the layer's difference from the rest pose, applied at weight w (the rule of
+      // blending_job.h): t += w*d.t, r = r * slerp(1, d.r, w), s *= mix(1, d.s, w).
+      const anim::Transform& r = rest[s];
+      a.translation += (p.translation - r.translation) * w;
+      const glm::quat delta = glm::conjugate(r.rotation) * p.rotation;
+      a.rotation = glm::normalize(
+          a.rotation * anim::SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta, w));
+      for (int c = 0; c < 3; ++c) {
+        const float d = r.scale[c] != 0.0f ? p.scale[c] / r.scale[c] : 1.0f;
+        a.scale[c] *= 1.0f + (d - 1.0f) * w;
+      }
+    }
+  }
+  anim::LocalToModelJob fk;
+  fk.skeleton = skeleton_;
+  fk.input = accumulated;
+  fk.output = models_;
+  fk.Run();
+  anim::PaletteJob palette;
+  palette.skeleton = skeleton_;
+  palette.models = models_;
+  palette.palette = palette_;
+  palette.Run();
+}
+
+// Effective weight of each leaf state: entry i of a stack keeps u_i * prod_{j>i} (1 - u_j) of
+// its machine's weight (u_0 = 1); nested machines split their state's share the same way.
+void GraphInstance::ReportMachine(int slot, float weight, int layer) {
+  const MachineSlotDef& slot_def = graph_->machine_slots[slot];
+  const MachineState& m = machines_[slot];
+  float above = 1.0f;
+  for (int i = m.count - 1; i >= 0; --i) {
+    const float u = i == 0 ? 1.0f : m.stack[i].fade_weight;
+    const float share = weight * above * u;
+    above *= 1.0f - u;
+    const int child = slot_def.child_slot[m.stack[i].state];
+    if (child >= 0) {
+      ReportMachine(child, share, layer);
+      continue;
+    }
+    const std::string* name = &slot_def.state_labels[m.stack[i].state];
+    ReportedState* begin = reported_.data() + report_begin_[layer];
+    size_t& count = report_count_[layer];
+    bool merged = false;
+    for (size_t k = 0; k < count && !merged; ++k) {
+      if (begin[k].name == name) {
+        begin[k].weight += share;
+        merged = true;
+      }
+    }
+    const size_t capacity = graph_->machine_slots[graph_->layer_slot[layer]].report_capacity;
+    if (!merged && count < capacity) begin[count++] = ReportedState{name, share};
+  }
+}
+
+LayerReport GraphInstance::layer_report(int layer) const {
+  LayerReport report;
+  report.weight = layer_weights_[layer];
+  report.states = std::span<const ReportedState>(reported_.data() + report_begin_[layer],
+                                                 report_count_[layer]);
+  return report;
+}
+
+uint64_t GraphInstance::PoseHash() const {
+  uint64_t hash = 0xcbf29ce484222325ULL;
+  for (const glm::mat4& m : palette_) {
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        uint32_t bits;
+        const float f = m[c][r];
+        std::memcpy(&bits, &f, sizeof bits);
+        for (int b = 0; b < 4; ++b) {  // little-endian byte order, whatever the host
+          hash ^= (bits >> (8 * b)) & 0xFFu;
+          hash *= 0x100000001b3ULL;
+        }
+      }
+    }
+  }
+  return hash;
+}
+
+}  // namespace posecast::graph

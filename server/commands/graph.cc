@@ -1,0 +1,274 @@
+// `posecast graph check|show|run`: validate a graph file, print the default graph, or run a
+// graph for N ticks printing one JSON line per tick (formats are relied on outside the project).
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anim/graph/default_graph.h"
+#include "anim/graph/graph_instance.h"
+#include "anim/graph/graph_rig.h"
+#include "server/commands/commands.h"
+
+namespace posecast::cli {
+namespace {
+
+using graph::LoadResult;
+
+LoadResult LoadNamedGraph(std::string_view file, std::string_view rig_override) {
+  if (file == "default") {
+    return graph::LoadGraphWithRig(graph::DefaultGraphToml(), "default.graph.toml",
+                                   std::filesystem::current_path(), rig_override);
+  }
+  return graph::LoadGraphFile(std::filesystem::path(file), rig_override);
+}
+
+int Usage() {
+  std::fprintf(stderr,
+               "usage: posecast graph check FILE|default [--rig PATH]\n"
+               "       posecast graph show default\n"
+               "       posecast graph run FILE|default --ticks N [--inputs F.jsonl] "
+               "[--rig PATH]\n");
+  return 2;
+}
+
+int RunCheck(Args args) {
+  if (args.empty()) return Usage();
+  std::string_view rig;
+  for (size_t i = 1; i < args.size(); ++i) {
+    if (args[i] == "--rig" && i + 1 < args.size()) {
+      rig = args[++i];
+    } else {
+      return Usage();
+    }
+  }
+  const LoadResult result = LoadNamedGraph(args[0], rig);
+  for (const std::string& problem : result.problems) std::printf("%s\n", problem.c_str());
+  if (result.graph == nullptr) return 1;
+  std::printf("%s: ok\n", args[0] == "default" ? "default.graph.toml"
+                                                : std::filesystem::path(args[0]).filename().c_str());
+  return 0;
+}
+
+struct InputLine {
+  int64_t tick = 0;
+  int line = 0;
+  nlohmann::json set;
+  std::vector<std::string> fire;
+};
+
+bool ReadInputs(const std::string& path, std::vector<InputLine>* inputs) {
+  std::ifstream in(path);
+  if (!in) {
+    std::fprintf(stderr, "posecast graph run: cannot read %s\n", path.c_str());
+    return false;
+  }
+  std::string text;
+  int line_number = 0;
+  while (std::getline(in, text)) {
+    ++line_number;
+    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+    const auto fail = [&](const char* why) {
+      std::fprintf(stderr, "%s:%d: %s\n", path.c_str(), line_number, why);
+      return false;
+    };
+    if (j.is_discarded() || !j.is_object()) return fail("not a JSON object");
+    if (!j.contains("tick") || !j["tick"].is_number_integer() || j["tick"].get<int64_t>() < 0) {
+      return fail("needs \"tick\": a non-negative integer");
+    }
+    InputLine input;
+    input.tick = j["tick"].get<int64_t>();
+    input.line = line_number;
+    if (j.contains("set")) {
+      if (!j["set"].is_object()) return fail("\"set\" must be an object");
+      input.set = j["set"];
+    }
+    if (j.contains("fire")) {
+      if (!j["fire"].is_array()) return fail("\"fire\" must be an array of trigger names");
+      for (const auto& name : j["fire"]) {
+        if (!name.is_string()) return fail("\"fire\" must be an array of trigger names");
+        input.fire.push_back(name.get<std::string>());
+      }
+    }
+    for (const auto& [key, value] : j.items()) {
+      if (key != "tick" && key != "set" && key != "fire") return fail("unknown key");
+    }
+    inputs->push_back(std::move(input));
+  }
+  std::stable_sort(inputs->begin(), inputs->end(),
+                   [](const InputLine& a, const InputLine& b) { return a.tick < b.tick; });
+  return true;
+}
+
+// Applies one input line; problems are warnings on stderr (the run goes on).
+void ApplyInput(const InputLine& input, graph::GraphInstance& instance) {
+  const graph::GraphDef& def = instance.graph();
+  auto warn = [&](const std::string& name, const char* what) {
+    std::fprintf(stderr, "warning: inputs line %d (tick %" PRId64 "): '%s': %s\n", input.line,
+                 input.tick, name.c_str(), what);
+  };
+  for (const auto& [name, value] : input.set.items()) {
+    const int param = def.FindParam(name);
+    if (param < 0) {
+      warn(name, "unknown parameter, ignored");
+      continue;
+    }
+    const graph::ParamDef& p = def.params[param];
+    graph::Value v;
+    bool typed = true;
+    switch (p.signature.type) {
+      case graph::ValueType::kFloat:
+        typed = value.is_number();
+        if (typed) v.x = value.get<float>();
+        break;
+      case graph::ValueType::kInt:
+        typed = value.is_number_integer();
+        if (typed) {
+          const int64_t i = value.get<int64_t>();
+          v.i = static_cast<int32_t>(std::clamp<int64_t>(i, INT32_MIN, INT32_MAX));
+        }
+        break;
+      case graph::ValueType::kBool:
+        typed = value.is_boolean();
+        if (typed) v.i = value.get<bool>() ? 1 : 0;
+        break;
+      case graph::ValueType::kEnum: {
+        typed = false;
+        if (value.is_string()) {
+          const auto& values = p.signature.enum_values;
+          auto it = std::find(values.begin(), values.end(), value.get<std::string>());
+          if (it != values.end()) {
+            v.i = static_cast<int32_t>(it - values.begin());
+            typed = true;
+          }
+        }
+        break;
+      }
+      case graph::ValueType::kVec2:
+        typed = value.is_array() && value.size() == 2 && value[0].is_number() &&
+                value[1].is_number();
+        if (typed) {
+          v.x = value[0].get<float>();
+          v.y = value[1].get<float>();
+        }
+        break;
+      case graph::ValueType::kTrigger:
+        warn(name, "is a trigger: use \"fire\", ignored");
+        continue;
+    }
+    if (!typed) {
+      warn(name, "value has the wrong type, ignored");
+      continue;
+    }
+    if (instance.SetParam(param, v) == graph::SetStatus::kClamped) {
+      warn(name, "value outside the parameter's range, clamped");
+    }
+  }
+  for (const std::string& name : input.fire) {
+    if (instance.Fire(def.FindParam(name)) != graph::SetStatus::kOk) {
+      warn(name, "not a trigger, ignored");
+    }
+  }
+}
+
+double Rounded(float v) { return std::round(static_cast<double>(v) * 1e6) / 1e6; }
+
+std::string TickLine(const graph::GraphInstance& instance) {
+  const graph::GraphDef& def = instance.graph();
+  nlohmann::ordered_json line;
+  line["tick"] = instance.tick();
+  nlohmann::ordered_json layers = nlohmann::ordered_json::array();
+  for (size_t l = 0; l < def.layers.size(); ++l) {
+    const graph::LayerReport report = instance.layer_report(static_cast<int>(l));
+    nlohmann::ordered_json layer;
+    layer["name"] = def.layers[l].name;
+    layer["weight"] = Rounded(report.weight);
+    nlohmann::ordered_json states = nlohmann::ordered_json::array();
+    for (const graph::ReportedState& s : report.states) {
+      states.push_back({{"name", *s.name}, {"weight", Rounded(s.weight)}});
+    }
+    layer["states"] = std::move(states);
+    layers.push_back(std::move(layer));
+  }
+  line["layers"] = std::move(layers);
+  nlohmann::ordered_json started = nlohmann::ordered_json::array();
+  nlohmann::ordered_json finished = nlohmann::ordered_json::array();
+  for (const std::string* name : instance.started()) started.push_back(*name);
+  for (const std::string* name : instance.finished()) finished.push_back(*name);
+  line["transitions"] = {{"started", std::move(started)}, {"finished", std::move(finished)}};
+  nlohmann::ordered_json events = nlohmann::ordered_json::array();
+  for (const graph::GraphEvent& e : instance.events()) {
+    events.push_back({{"name", *e.name}, {"tick", e.tick}, {"sub_tick", Rounded(e.sub_tick)}});
+  }
+  line["events"] = std::move(events);
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016" PRIx64, instance.PoseHash());
+  line["pose_hash"] = hash;
+  return line.dump();
+}
+
+int RunRun(Args args) {
+  if (args.empty()) return Usage();
+  std::string_view rig, inputs_path;
+  int64_t ticks = -1;
+  for (size_t i = 1; i < args.size(); ++i) {
+    if (i + 1 >= args.size()) return Usage();
+    if (args[i] == "--rig") {
+      rig = args[++i];
+    } else if (args[i] == "--inputs") {
+      inputs_path = args[++i];
+    } else if (args[i] == "--ticks") {
+      const std::string text(args[++i]);
+      char* end = nullptr;
+      ticks = std::strtoll(text.c_str(), &end, 10);
+      if (end == text.c_str() || *end != '\0' || ticks < 0 || ticks > 100000000) {
+        std::fprintf(stderr, "posecast graph run: --ticks needs a count, got '%s'\n",
+                     text.c_str());
+        return 2;
+      }
+    } else {
+      return Usage();
+    }
+  }
+  if (ticks < 0) return Usage();
+  std::vector<InputLine> inputs;
+  if (!inputs_path.empty() && !ReadInputs(std::string(inputs_path), &inputs)) return 1;
+  const LoadResult result = LoadNamedGraph(args[0], rig);
+  if (result.graph == nullptr) {
+    for (const std::string& problem : result.problems) std::fprintf(stderr, "%s\n", problem.c_str());
+    return 1;
+  }
+  graph::GraphInstance instance(result.graph);
+  size_t next_input = 0;
+  for (int64_t tick = 0; tick < ticks; ++tick) {
+    while (next_input < inputs.size() && inputs[next_input].tick <= tick) {
+      ApplyInput(inputs[next_input++], instance);
+    }
+    instance.Tick();
+    std::printf("%s\n", TickLine(instance).c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int RunGraph(Args args) {
+  if (args.empty()) return Usage();
+  const std::string_view sub = args[0];
+  if (sub == "check") return RunCheck(args.subspan(1));
+  if (sub == "show") {
+    if (args.size() != 2 || args[1] != "default") return Usage();
+    std::fwrite(graph::DefaultGraphToml().data(), 1, graph::DefaultGraphToml().size(), stdout);
+    return 0;
+  }
+  if (sub == "run") return RunRun(args.subspan(1));
+  return Usage();
+}
+
+}  // namespace posecast::cli

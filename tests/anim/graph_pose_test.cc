@@ -1,0 +1,221 @@
+// Poses: blend-space weights, masks, additive layers, no allocation per tick, determinism.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "anim/graph/blend_space.h"
+#include "anim/graph/default_graph.h"
+#include "anim/graph/graph_rig.h"
+#include "tests/anim/graph_test_rig.h"
+
+// Counting global operator new: the per-tick path must never reach it.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace posecast::graph {
+namespace {
+
+using testing::LoadTestGraph;
+using testing::SpineAngle;
+
+TEST(GraphBlendSpace, OneDimensionalWeightsAtAndBetweenSamples) {
+  const float positions[] = {0.0f, 2.0f, 3.0f};
+  float w[3];
+  const float probes[] = {-1.0f, 0.0f, 0.5f, 2.0f, 2.25f, 3.0f, 7.0f};
+  for (float x : probes) {
+    Blend1DWeights(positions, x, w);
+    EXPECT_NEAR(w[0] + w[1] + w[2], 1.0f, 1e-6f) << x;
+    for (float v : w) EXPECT_GE(v, 0.0f) << x;
+  }
+  Blend1DWeights(positions, 2.0f, w);
+  EXPECT_EQ(w[1], 1.0f);
+  Blend1DWeights(positions, 0.5f, w);
+  EXPECT_FLOAT_EQ(w[0], 0.75f);
+  EXPECT_FLOAT_EQ(w[1], 0.25f);
+  Blend1DWeights(positions, 2.25f, w);
+  EXPECT_FLOAT_EQ(w[1], 0.75f);
+  EXPECT_FLOAT_EQ(w[2], 0.25f);
+  Blend1DWeights(positions, 7.0f, w);
+  EXPECT_EQ(w[2], 1.0f);
+}
+
+TEST(GraphBlendSpace, TwoDimensionalBarycentricWeights) {
+  // A unit square plus its centre: four triangles around the centre.
+  const Point2 points[] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}, {0.5f, 0.5f}};
+  const auto triangles = Triangulate(points);
+  ASSERT_EQ(triangles.size(), 4u);
+  float w[5];
+  for (int i = 0; i < 5; ++i) {  // at a sample: that sample alone
+    Blend2DWeights(points, triangles, points[i], w);
+    for (int j = 0; j < 5; ++j) EXPECT_NEAR(w[j], i == j ? 1.0f : 0.0f, 1e-6f) << i << j;
+  }
+  // Between: p = (0.5, 0.25) lies in triangle (0,0),(1,0),(0.5,0.5): 0.25, 0.25, 0.5.
+  Blend2DWeights(points, triangles, {0.5f, 0.25f}, w);
+  EXPECT_NEAR(w[0], 0.25f, 1e-6f);
+  EXPECT_NEAR(w[1], 0.25f, 1e-6f);
+  EXPECT_NEAR(w[4], 0.5f, 1e-6f);
+  // Outside: projected on the nearest hull edge (y = 0 edge at x = 0.3).
+  Blend2DWeights(points, triangles, {0.3f, -2.0f}, w);
+  EXPECT_NEAR(w[0], 0.7f, 1e-6f);
+  EXPECT_NEAR(w[1], 0.3f, 1e-6f);
+  for (float x = -0.5f; x <= 1.5f; x += 0.125f) {
+    for (float y = -0.5f; y <= 1.5f; y += 0.125f) {
+      Blend2DWeights(points, triangles, {x, y}, w);
+      float sum = 0.0f;
+      for (float v : w) {
+        EXPECT_GE(v, 0.0f);
+        sum += v;
+      }
+      EXPECT_NEAR(sum, 1.0f, 1e-5f) << x << "," << y;
+    }
+  }
+}
+
+constexpr std::string_view kSync = R"toml(
+rig = "test"
+tick_hz = 10
+[params.x]
+type = "float"
+range = [0.0, 1.0]
+default = 0.5
+[clips.a]
+source = "a"
+[clips.b]
+source = "b"
+[[layers]]
+name = "base"
+machine = "m"
+[machines.m]
+entry = "s"
+[machines.m.states.s]
+blend1d = { by = "x", samples = [{ clip = "a", at = 0.0 }, { clip = "b", at = 1.0 }] }
+)toml";
+
+TEST(GraphBlendSpace, ClipsStayPhaseSynchronised) {
+  auto graph = LoadTestGraph(kSync);
+  ASSERT_NE(graph, nullptr);
+  GraphInstance instance(graph);
+  for (int k = 0; k < 4; ++k) instance.Tick();
+  // Half a (1 s) and half b (2 s): one shared phase at 0.5/1 + 0.5/2 = 0.75 cycles per second.
+  // After 3 ticks (0.3 s) the phase is 0.225: a at 0.225 s -> 0.09 rad, b at 0.45 s -> 0.18 rad.
+  EXPECT_NEAR(instance.machine_state(0).stack[0].phase, 0.225, 1e-9);
+  EXPECT_NEAR(SpineAngle(instance), 0.5f * 0.4f * 0.225f + 0.5f * 0.8f * 0.225f, 1e-5f);
+}
+
+constexpr std::string_view kLayers = R"toml(
+rig = "test"
+[params.w]
+type = "float"
+range = [0.0, 1.0]
+default = 1.0
+[clips.a]
+source = "a"
+[clips.still]
+source = "still"
+[masks.head_only]
+include = ["head"]
+[[layers]]
+name = "base"
+machine = "base"
+[[layers]]
+name = "over"
+machine = "over"
+mask = "head_only"
+weight = "w"
+[[layers]]
+name = "add"
+machine = "add"
+blend = "additive"
+weight = 0.5
+[machines.base]
+entry = "s"
+[machines.base.states.s]
+clip = "a"
+[machines.over]
+entry = "s"
+[machines.over.states.s]
+clip = "still"
+[machines.add]
+entry = "s"
+[machines.add.states.s]
+clip = "still"
+)toml";
+
+TEST(GraphLayers, MaskConfinesAnOverrideLayerAndAdditiveAdds) {
+  auto graph = LoadTestGraph(kLayers);
+  ASSERT_NE(graph, nullptr);
+  GraphInstance instance(graph);
+  for (int k = 0; k < 31; ++k) instance.Tick();  // 0.5 s at 60 Hz
+  // base: clip a at 0.5 s -> spine 0.2 rad, head rest (0). "over" (still: spine and head 0.3)
+  // is masked to the head: head becomes 0.3, spine keeps 0.2. "add" adds half of still's
+  // difference from rest (0.3 rad on spine and head): +0.15 each.
+  EXPECT_NEAR(SpineAngle(instance, 2), 0.2f + 0.15f, 1e-5f);
+  EXPECT_NEAR(SpineAngle(instance, 3), 0.3f + 0.15f, 1e-5f);
+  // Root translation comes from the base layer alone (still has no root track: rest = 0).
+  EXPECT_NEAR(instance.local_pose()[0].translation.x, 0.5f, 1e-5f);
+  // A half-weight override on the head: slerp halfway from base (0) to 0.3.
+  Value half;
+  half.x = 0.5f;
+  instance.SetParam(graph->FindParam("w"), half);
+  instance.Tick();
+  EXPECT_NEAR(SpineAngle(instance, 3), 0.15f + 0.15f, 1e-5f);
+}
+
+TEST(GraphRuntime, TicksNeverAllocate) {
+  LoadResult result = LoadGraphWithRig(DefaultGraphToml(), "default.graph.toml", ".", "");
+  ASSERT_NE(result.graph, nullptr);
+  GraphInstance instance(result.graph);
+  const int speed = result.graph->FindParam("speed");
+  const int wave = result.graph->FindParam("wave");
+  instance.Tick();
+  const long before = g_allocations.load();
+  for (int k = 0; k < 1000; ++k) {
+    if (k % 200 == 10) instance.Fire(wave);
+    instance.SetFloat(speed, static_cast<float>((k / 50) % 5) * 1.5f);
+    if (k % 97 == 0) {
+      instance.Advance(3);
+    } else {
+      instance.Tick();
+    }
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+std::vector<uint64_t> RunDefault(int ticks) {
+  LoadResult result = LoadGraphWithRig(DefaultGraphToml(), "default.graph.toml", ".", "");
+  EXPECT_NE(result.graph, nullptr);
+  std::vector<uint64_t> hashes;
+  if (result.graph == nullptr) return hashes;
+  GraphInstance instance(result.graph);
+  const int speed = result.graph->FindParam("speed");
+  for (int k = 0; k < ticks; ++k) {
+    if (k == 10) instance.SetFloat(speed, 2.5f);
+    if (k == 40) instance.Fire(result.graph->FindParam("wave"));
+    if (k == 150) instance.SetFloat(speed, 0.0f);
+    instance.Tick();
+    hashes.push_back(instance.PoseHash());
+  }
+  return hashes;
+}
+
+TEST(GraphRuntime, TwoRunsGiveIdenticalPoses) {
+  const std::vector<uint64_t> first = RunDefault(200);
+  const std::vector<uint64_t> second = RunDefault(200);
+  EXPECT_EQ(first, second);
+  // The pose really changes over the run (the hash is not a constant).
+  EXPECT_NE(first[5], first[100]);
+}
+
+}  // namespace
+}  // namespace posecast::graph

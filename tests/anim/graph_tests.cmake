@@ -1,0 +1,6 @@
+# Animation graphs (anim/graph): expressions, loading and validation, machines, poses, the tool.
+posecast_add_test(graph_expression_test SOURCES graph_expression_test.cc LIBS posecast_graph)
+posecast_add_test(graph_loader_test SOURCES graph_loader_test.cc LIBS posecast_graph)
+posecast_add_test(graph_machine_test SOURCES graph_machine_test.cc LIBS posecast_graph)
+posecast_add_test(graph_pose_test SOURCES graph_pose_test.cc LIBS posecast_graph)
+posecast_add_test(graph_tool_test SOURCES graph_tool_test.cc LIBS posecast_graph nlohmann_json::nlohmann_json)

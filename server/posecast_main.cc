@@ -19,6 +19,7 @@ constexpr Command kCommands[] = {
     Command{"eval", "eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]",
             RunEval},
     Command{"version", "version", RunVersion},
+    Command{"graph", "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] [--rig PATH]", RunGraph},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
 };
 

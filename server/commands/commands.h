@@ -30,4 +30,7 @@ int RunInspect(Args args);
 // eval.cc: `posecast eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]`.
 int RunEval(Args args);
 
+// graph.cc: `posecast graph check|show|run` (animation graphs, anim/graph/).
+int RunGraph(Args args);
+
 }  // namespace posecast::cli

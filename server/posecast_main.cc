@@ -21,6 +21,7 @@ constexpr Command kCommands[] = {
     Command{"version", "version", RunVersion},
     Command{"graph", "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] [--rig PATH]", RunGraph},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
+    Command{"demo", "demo [--out FILE.glb]", RunDemo},
 };
 
 void PrintUsage(std::FILE* out) {

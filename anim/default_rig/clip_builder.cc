@@ -100,6 +100,13 @@ class Poser {
     return ratio;
   }
 
+  const dvec3& WorldPosition(const std::string& joint) const {
+    return world_p_[static_cast<size_t>(FindJoint(c_, joint))];
+  }
+  double LegLength(const std::string& side) const {
+    return glm::length(c_.joints[static_cast<size_t>(FindJoint(c_, "calf" + side))].translation) +
+           glm::length(c_.joints[static_cast<size_t>(FindJoint(c_, "foot" + side))].translation);
+  }
   const dquat& WorldRotation(const std::string& joint) const {
     return world_r_[static_cast<size_t>(FindJoint(c_, joint))];
   }
@@ -184,6 +191,9 @@ std::vector<std::string> AllJointsBut(const RawCharacter& c, const std::string& 
   }
   return names;
 }
+
+// Legs never stretch beyond this fraction of thigh + calf (a locked knee makes IK singular).
+constexpr double kMaxExtension = 0.99;
 
 // Arms hanging closer to the body than the A-pose (world-axis rotation about Z).
 constexpr double kArmsDown = 0.47;
@@ -312,17 +322,25 @@ double PoseGait(const RawCharacter& c, const Gait& g, int key, double drop, Pose
   for (int side = 0; side < 2; ++side) {
     const std::string sfx = side == 0 ? "_l" : "_r";
     const RawJoint& foot = c.joints[static_cast<size_t>(FindJoint(c, "foot" + sfx))];
-    const FootState s = FootAt(g, key, side == 0 ? 0 : g.keys / 2, foot.world_position);
-    worst = std::max(worst, poser.SolveLeg(sfx, s.ankle, pole, foot.world_rotation));
+    FootState s = FootAt(g, key, side == 0 ? 0 : g.keys / 2, foot.world_position);
+    if (!s.contact) {
+      // A foot in the air may fall short of its path: pull it in rather than lowering the
+      // whole body (only contacts must be reached exactly).
+      const dvec3 hip = poser.WorldPosition("thigh" + sfx);
+      const double reach = kMaxExtension * poser.LegLength(sfx);
+      const dvec3 to_ankle = s.ankle - hip;
+      if (glm::length(to_ankle) > reach) s.ankle = hip + glm::normalize(to_ankle) * reach;
+    }
+    const double ratio = poser.SolveLeg(sfx, s.ankle, pole, foot.world_rotation);
+    if (s.contact) worst = std::max(worst, ratio);
   }
   poser.Evaluate();
   return worst;
 }
 
 RawClip Locomotion(const RawCharacter& c, const Gait& g) {
-  // Lower the pelvis until no leg has to stretch beyond 99% of its length anywhere in the
-  // cycle (a locked knee is where IK stops reaching and feet would slide).
-  constexpr double kMaxExtension = 0.99;
+  // Lower the pelvis until no leg in contact has to stretch beyond kMaxExtension of its length
+  // (a locked knee is where IK stops reaching and feet would slide).
   Poser poser(c);
   double drop = 0.0;
   for (;;) {
@@ -383,10 +401,16 @@ RawClip Wave(const RawCharacter& c) {
 
 void BuildClips(RawCharacter& c) {
   c.clips.push_back(Idle(c));
-  const Gait walk{"walk", 1.4, 1.0, 100, 52, 0.09, 0.025, 0.01, 0.015, 0.09, 0.04,
-                  0.35, 0.25, 0.25, 0.02};
-  const Gait run{"run", 4.0, 0.7, 100, 28, 0.16, 0.05, 0.14, 0.03, 0.14, 0.15,
-                 0.7, 1.2, 0.3, 0.06};
+  // 1.4 m/s at two steps per second: an ordinary walking pace with double support.
+  const Gait walk{.name = "walk", .speed = 1.4, .period = 1.0, .keys = 100, .stance_keys = 52,
+                  .lift = 0.09, .bob = 0.025, .bob_low_phase = 0.01, .sway = 0.015,
+                  .yaw = 0.09, .lean = 0.04, .arm_swing = 0.35, .elbow = 0.25,
+                  .elbow_swing = 0.25, .stance_center = 0.0};
+  // 4 m/s at ~171 steps per minute, short contacts and a flight phase.
+  const Gait run{.name = "run", .speed = 4.0, .period = 0.7, .keys = 200, .stance_keys = 52,
+                 .lift = 0.16, .bob = 0.03, .bob_low_phase = 0.13, .sway = 0.02, .yaw = 0.14,
+                 .lean = 0.15, .arm_swing = 0.7, .elbow = 1.2, .elbow_swing = 0.3,
+                 .stance_center = 0.0};
   c.clips.push_back(Locomotion(c, walk));
   c.clips.push_back(Locomotion(c, run));
   c.clips.push_back(Wave(c));

@@ -13,3 +13,8 @@ foreach(lib posecast_anim_import posecast_default_rig posecast_graph posecast_pr
   endif()
 endforeach()
 target_link_libraries(posecast PRIVATE posecast::anim nlohmann_json::nlohmann_json Threads::Threads)
+
+# posecastd and its library (server/daemon/).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt")
+  add_subdirectory(daemon)
+endif()

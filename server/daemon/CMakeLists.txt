@@ -1,0 +1,19 @@
+# posecast_daemon: the fixed-tick daemon (tick loop, entities, sessions over TCP with standalone
+# Asio, metrics, state directory) and the posecastd executable next to build/server/posecast.
+file(GLOB POSECAST_DAEMON_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+add_library(posecast_daemon STATIC ${POSECAST_DAEMON_SOURCES})
+add_library(posecast::daemon ALIAS posecast_daemon)
+posecast_defaults(posecast_daemon)
+# Debian's libasio-dev is header-only without a CMake config.
+find_path(POSECAST_ASIO_INCLUDE_DIR asio.hpp REQUIRED)
+target_include_directories(posecast_daemon SYSTEM PUBLIC "${POSECAST_ASIO_INCLUDE_DIR}")
+target_compile_definitions(posecast_daemon PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
+target_link_libraries(posecast_daemon
+  PUBLIC posecast::anim posecast_graph posecast_protocol posecast_anim_import posecast_default_rig
+         Threads::Threads
+  PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+
+add_executable(posecastd "${CMAKE_CURRENT_SOURCE_DIR}/../posecastd_main.cc")
+posecast_defaults(posecastd)
+target_link_libraries(posecastd PRIVATE posecast_daemon)
+set_target_properties(posecastd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/server)

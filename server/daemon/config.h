@@ -1,0 +1,108 @@
+// posecastd configuration: command-line flags and an optional TOML file (rigs, graphs,
+// entities, listen addresses, tick rate, tokens, limits). Parsing never throws: every problem is
+// reported at once, each naming the file and key.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace posecast::daemon {
+
+struct HostPort {
+  std::string host = "127.0.0.1";
+  uint16_t port = 0;
+  std::string ToString() const;
+};
+
+// "HOST:PORT" (IPv4 literal or name, port 0..65535; "[v6]:port" accepted). False on error.
+bool ParseHostPort(std::string_view text, HostPort* out);
+// "10s", "2m", "1h", "250ms", "1.5s" -> nanoseconds (> 0). False on error.
+bool ParseDuration(std::string_view text, int64_t* out_ns);
+
+struct Limits {
+  int max_clients = 256;
+  int64_t handshake_timeout_ns = 5'000'000'000;
+  uint32_t max_message_bytes = 65536;     // client -> server, type byte + payload
+  int max_messages_per_second = 2000;     // sustained, per session
+  int message_burst = 4000;               // token bucket depth
+  int send_queue_frames = 8;              // per session, frames waiting (old ones dropped)
+  size_t send_queue_bytes = 8u << 20;     // per session, control replies waiting
+  int64_t write_stall_timeout_ns = 5'000'000'000;  // a write in flight this long: disconnect
+  int history_ticks = 120;                // pose history per entity
+};
+
+struct RigConfig {
+  std::string name;
+  std::string path;  // "default" or a glTF path (relative to the config file)
+};
+
+struct GraphConfig {
+  std::string name;
+  std::string path;  // "default" (the embedded default graph) or a TOML graph file
+  std::string rig;   // rig name in the config
+};
+
+struct EntityConfig {
+  std::string id;
+  std::string graph = "default";
+  float position[3] = {0, 0, 0};
+  float rotation[4] = {0, 0, 0, 1};  // x, y, z, w
+  float scale = 1.0f;
+  bool wander = false;  // the demo behaviour: `speed` wanders, `wave` fires now and then
+  uint64_t seed = 1;
+  // Initial parameter values by name: numbers, booleans, enum names, [x, y].
+  struct Param {
+    std::string name;
+    enum class Kind { kNumber, kBool, kString, kVec2 } kind = Kind::kNumber;
+    double number = 0;
+    bool boolean = false;
+    std::string text;
+    float vec[2] = {0, 0};
+  };
+  std::vector<Param> params;
+};
+
+struct DaemonConfig {
+  HostPort listen{"127.0.0.1", 7430};
+  std::optional<HostPort> metrics;
+  std::optional<std::filesystem::path> state_dir;
+  int64_t state_interval_ns = 5'000'000'000;
+  int tick_rate_hz = 60;
+  int workers = 0;  // evaluation threads besides the tick thread; 0 = cores - 1
+  std::vector<std::string> controller_tokens;  // empty: one random token at start
+  Limits limits;
+  std::vector<RigConfig> rigs;      // "default" is always present
+  std::vector<GraphConfig> graphs;  // "default" is always present
+  std::vector<EntityConfig> entities;
+  bool entities_declared = false;   // false: the demo entity is served
+  std::filesystem::path base_dir;   // for relative paths in the file
+};
+
+struct ConfigResult {
+  std::optional<DaemonConfig> config;
+  std::vector<std::string> problems;
+};
+
+// Parses TOML text (label names it in problems) on top of the defaults; paths resolve against
+// base_dir. Keys:
+//   listen = "H:P"  metrics = "H:P"  state_dir = "DIR"  state_interval = "5s"
+//   tick_rate = 60  workers = 1  controller_tokens = ["t1", ...]  (or controller_token = "t")
+//   [limits] max_clients, handshake_timeout ("5s"), max_message_bytes, max_messages_per_second,
+//            message_burst, send_queue_frames, send_queue_bytes, write_stall_timeout,
+//            history_ticks
+//   [rigs.NAME] path = "x.glb"            [graphs.NAME] path = "g.toml" rig = "NAME"
+//   [[entities]] id, graph, position = [x,y,z], rotation = [x,y,z,w], scale, wander, seed,
+//                params = { speed = 1.5, mode = "run", aim = [0.1, 0.2] }
+ConfigResult ParseConfig(std::string_view text, std::string_view label,
+                         const std::filesystem::path& base_dir);
+// Reads and parses a file (label = file name, base_dir = its folder).
+ConfigResult LoadConfigFile(const std::filesystem::path& path);
+
+// The entity served when the config declares none: id `demo` on the default graph, wandering.
+EntityConfig DemoEntity();
+
+}  // namespace posecast::daemon

@@ -1,0 +1,94 @@
+#include "server/daemon/outbox.h"
+
+namespace posecast::daemon {
+
+Outbox::Outbox(int frame_slots, int ack_capacity)
+    : slots_(static_cast<size_t>(frame_slots < 2 ? 2 : frame_slots)),
+      acks_(static_cast<size_t>(ack_capacity < 1 ? 1 : ack_capacity)) {}
+
+Outbox::Slot* Outbox::Acquire(size_t bytes) {
+  Slot* chosen = nullptr;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (Slot& s : slots_) {
+      if (s.state == Slot::State::kFree) {
+        chosen = &s;
+        break;
+      }
+    }
+    if (chosen == nullptr) {
+      for (Slot& s : slots_) {
+        if (s.state == Slot::State::kQueued && (chosen == nullptr || s.seq < chosen->seq)) {
+          chosen = &s;
+        }
+      }
+      if (chosen == nullptr) return nullptr;
+      dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    chosen->state = Slot::State::kFilling;
+  }
+  // Only the tick thread touches a kFilling slot's buffer.
+  if (chosen->data.size() < bytes) chosen->data.resize(bytes);
+  return chosen;
+}
+
+void Outbox::Publish(Slot* slot, size_t size) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  slot->size = size;
+  slot->seq = next_seq_++;
+  slot->state = Slot::State::kQueued;
+  published_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Outbox::Abandon(Slot* slot) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  slot->state = Slot::State::kFree;
+}
+
+Outbox::Slot* Outbox::TakeOldest() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  Slot* chosen = nullptr;
+  for (Slot& s : slots_) {
+    if (s.state == Slot::State::kQueued && (chosen == nullptr || s.seq < chosen->seq)) chosen = &s;
+  }
+  if (chosen != nullptr) chosen->state = Slot::State::kWriting;
+  return chosen;
+}
+
+void Outbox::Release(Slot* slot) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  slot->state = Slot::State::kFree;
+}
+
+bool Outbox::HasQueued() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Slot& s : slots_) {
+    if (s.state == Slot::State::kQueued) return true;
+  }
+  return false;
+}
+
+void Outbox::PushAcks(std::span<const protocol::FrameAckEntry> acks) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const protocol::FrameAckEntry& a : acks) {
+    if (ack_count_ == acks_.size()) {  // drop the oldest
+      ack_head_ = (ack_head_ + 1) % acks_.size();
+      --ack_count_;
+    }
+    acks_[(ack_head_ + ack_count_) % acks_.size()] = a;
+    ++ack_count_;
+  }
+}
+
+size_t Outbox::DrainAcks(std::span<protocol::FrameAckEntry> out) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  size_t n = 0;
+  while (n < out.size() && ack_count_ > 0) {
+    out[n++] = acks_[ack_head_];
+    ack_head_ = (ack_head_ + 1) % acks_.size();
+    --ack_count_;
+  }
+  return n;
+}
+
+}  // namespace posecast::daemon

@@ -1,0 +1,59 @@
+// The per-session bounded frame queue between the tick thread (producer) and the session's
+// writer on the I/O thread (consumer). A fixed number of frame slots; when all are taken the
+// oldest queued frame is overwritten (a slow client loses old frames, never the daemon's time).
+// The mutex guards only slot states and indices, never I/O, so a slow peer cannot hold it.
+// Acknowledgements flow the other way through a fixed ring.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <span>
+#include <vector>
+
+#include "protocol/messages.h"
+
+namespace posecast::daemon {
+
+class Outbox {
+ public:
+  struct Slot {
+    std::vector<uint8_t> data;  // capacity only grows (when the entity set grows)
+    size_t size = 0;
+    uint64_t seq = 0;
+    enum class State : uint8_t { kFree, kFilling, kQueued, kWriting } state = State::kFree;
+  };
+
+  Outbox(int frame_slots, int ack_capacity);
+
+  // Tick thread: a slot to fill with at least `bytes` of capacity (allocates only when growing).
+  // Overwrites the oldest queued frame when none is free (counted in dropped()). Null only when
+  // every slot is being filled or written.
+  Slot* Acquire(size_t bytes);
+  void Publish(Slot* slot, size_t size);
+  void Abandon(Slot* slot);
+
+  // I/O thread: the oldest queued frame (now kWriting), or null.
+  Slot* TakeOldest();
+  void Release(Slot* slot);
+  bool HasQueued();
+
+  // I/O thread pushes acknowledgements; the oldest are dropped when the ring is full.
+  void PushAcks(std::span<const protocol::FrameAckEntry> acks);
+  // Tick thread takes up to out.size() acknowledgements; returns how many.
+  size_t DrainAcks(std::span<protocol::FrameAckEntry> out);
+
+  uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+  uint64_t published() const { return published_.load(std::memory_order_relaxed); }
+
+ private:
+  std::mutex mutex_;
+  std::vector<Slot> slots_;
+  uint64_t next_seq_ = 1;
+  std::vector<protocol::FrameAckEntry> acks_;
+  size_t ack_head_ = 0, ack_count_ = 0;
+  std::atomic<uint64_t> dropped_{0};
+  std::atomic<uint64_t> published_{0};
+};
+
+}  // namespace posecast::daemon

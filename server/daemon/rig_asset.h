@@ -1,0 +1,40 @@
+// A rig the daemon serves: the asset bytes (what clients fetch by content hash), the runtime
+// skeleton and clips graphs bind to, and the compact codec table (RigInfo on the wire).
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "anim/graph/graph_def.h"
+#include "anim/transform.h"
+#include "protocol/messages.h"
+#include "protocol/rig_codec.h"
+
+namespace posecast::daemon {
+
+struct LoadedRig {
+  std::string name;                  // the config's name ("default" for the embedded character)
+  std::string source;                // "default" or the file path
+  std::vector<uint8_t> bytes;        // the asset as served (GLB or glTF bytes)
+  protocol::ContentHash hash{};      // SHA-256 of bytes
+  std::shared_ptr<const graph::Rig> rig;
+  protocol::RigCodec codec;          // finalized
+  std::vector<std::string> joint_names;  // palette order
+  float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
+};
+
+// Loads "default" (the embedded character) or a glTF/GLB file. The first skin is used; a file
+// without a skinned mesh is refused. Returns null and sets *error (one line) on failure.
+std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std::string& source,
+                                              std::string* error);
+
+// world(meshNode) from a local pose (one Transform per slot); identity without a mesh slot.
+glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local);
+
+std::string HashHex(const protocol::ContentHash& hash);
+
+}  // namespace posecast::daemon

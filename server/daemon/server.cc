@@ -1,0 +1,421 @@
+#include "server/daemon/server.h"
+
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <cinttypes>
+#include <random>
+#include <sstream>
+
+namespace posecast::daemon {
+
+namespace {
+
+std::string RandomToken() {
+  std::random_device device;
+  static const char* kDigits = "0123456789abcdef";
+  std::string token;
+  for (int i = 0; i < 32; ++i) token.push_back(kDigits[device() & 15u]);
+  return token;
+}
+
+// A tiny HTTP/1.0 responder for GET /metrics: reads the request head (bounded), answers once,
+// closes. Anything else gets 404; a peer that never finishes its request is dropped after 2 s.
+class MetricsConnection : public std::enable_shared_from_this<MetricsConnection> {
+ public:
+  MetricsConnection(Server& server, asio::ip::tcp::socket socket)
+      : server_(server), socket_(std::move(socket)), timer_(socket_.get_executor()) {}
+  void Start() {
+    timer_.expires_after(std::chrono::seconds(2));
+    timer_.async_wait([self = shared_from_this()](std::error_code ec) {
+      if (!ec) {
+        std::error_code ignored;
+        self->socket_.close(ignored);
+      }
+    });
+    Read();
+  }
+
+ private:
+  void Read() {
+    socket_.async_read_some(asio::buffer(buffer_.data() + used_, buffer_.size() - used_),
+                            [self = shared_from_this()](std::error_code ec, size_t n) {
+                              if (ec) return;
+                              self->used_ += n;
+                              const std::string_view head(self->buffer_.data(), self->used_);
+                              if (head.find("\r\n\r\n") != std::string_view::npos ||
+                                  head.find("\n\n") != std::string_view::npos ||
+                                  self->used_ == self->buffer_.size()) {
+                                self->Respond(head);
+                              } else {
+                                self->Read();
+                              }
+                            });
+  }
+  void Respond(std::string_view head) {
+    const bool ok = head.rfind("GET /metrics", 0) == 0 || head.rfind("GET / ", 0) == 0;
+    const std::string body = ok ? server_.MetricsText() : std::string("not found\n");
+    std::ostringstream out;
+    out << "HTTP/1.0 " << (ok ? "200 OK" : "404 Not Found") << "\r\n"
+        << "Content-Type: " << (ok ? "text/plain; version=0.0.4" : "text/plain") << "\r\n"
+        << "Content-Length: " << body.size() << "\r\nConnection: close\r\n\r\n"
+        << body;
+    reply_ = out.str();
+    asio::async_write(socket_, asio::buffer(reply_),
+                      [self = shared_from_this()](std::error_code, size_t) {
+                        std::error_code ignored;
+                        self->socket_.shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
+                        self->socket_.close(ignored);
+                        self->timer_.cancel();
+                      });
+  }
+
+  Server& server_;
+  asio::ip::tcp::socket socket_;
+  asio::steady_timer timer_;
+  std::array<char, 4096> buffer_{};
+  size_t used_ = 0;
+  std::string reply_;
+};
+
+bool Resolve(asio::io_context& io, const HostPort& address, asio::ip::tcp::endpoint* out,
+             std::string* error) {
+  std::error_code ec;
+  asio::ip::tcp::resolver resolver(io);
+  auto results = resolver.resolve(address.host, std::to_string(address.port),
+                                  asio::ip::tcp::resolver::numeric_service, ec);
+  if (ec || results.empty()) {
+    *error = "cannot resolve " + address.ToString() + ": " + ec.message();
+    return false;
+  }
+  *out = results.begin()->endpoint();
+  return true;
+}
+
+bool Listen(asio::ip::tcp::acceptor& acceptor, const asio::ip::tcp::endpoint& endpoint,
+            std::string* error) {
+  std::error_code ec;
+  acceptor.open(endpoint.protocol(), ec);
+  if (!ec) acceptor.set_option(asio::ip::tcp::acceptor::reuse_address(true), ec);
+  if (!ec) acceptor.bind(endpoint, ec);
+  if (!ec) acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) {
+    *error = ec.message();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Server::Server(DaemonConfig config, std::optional<std::filesystem::path> config_path, LogRing& log)
+    : config_(std::move(config)), config_path_(std::move(config_path)), log_(log) {}
+
+Server::~Server() {
+  if (wake_fd_ >= 0 && !wake_.is_open()) ::close(wake_fd_);
+}
+
+bool Server::IsControllerToken(const std::string& token) const {
+  for (const std::string& t : tokens_) {
+    if (t.size() != token.size()) continue;
+    unsigned char diff = 0;  // constant time for equal lengths
+    for (size_t i = 0; i < t.size(); ++i) diff |= static_cast<unsigned char>(t[i] ^ token[i]);
+    if (diff == 0) return true;
+  }
+  return false;
+}
+
+bool Server::Start() {
+  EngineOptions options;
+  options.tick_rate_hz = config_.tick_rate_hz;
+  options.workers = config_.workers > 0
+                        ? config_.workers
+                        : std::max(0, static_cast<int>(std::thread::hardware_concurrency()) - 1);
+  options.limits = config_.limits;
+  engine_ = std::make_unique<Engine>(clock_, options, &log_);
+
+  std::string error;
+  // Bind first: the kernel completes connections from now on (they are served once the I/O
+  // thread runs), and the startup lines come first.
+  asio::ip::tcp::endpoint endpoint;
+  if (!Resolve(io_, config_.listen, &endpoint, &error) || !Listen(acceptor_, endpoint, &error)) {
+    log_.Printf("posecastd: error listen address=%s problem=\"%s\"", config_.listen.ToString().c_str(), error.c_str());
+    return false;
+  }
+  listen_port_ = acceptor_.local_endpoint().port();
+  HostPort bound = config_.listen;
+  bound.port = listen_port_;
+  log_.Printf("posecastd: listening on %s", bound.ToString().c_str());
+  if (config_.metrics) {
+    metrics_acceptor_.emplace(io_);
+    if (!Resolve(io_, *config_.metrics, &endpoint, &error) || !Listen(*metrics_acceptor_, endpoint, &error)) {
+      log_.Printf("posecastd: error metrics_listen address=%s problem=\"%s\"", config_.metrics->ToString().c_str(), error.c_str());
+      return false;
+    }
+    HostPort m = *config_.metrics;
+    m.port = metrics_acceptor_->local_endpoint().port();
+    log_.Printf("posecastd: metrics on http://%s/metrics", m.ToString().c_str());
+  }
+  tokens_ = config_.controller_tokens;
+  if (tokens_.empty()) tokens_.push_back(RandomToken());
+  log_.Printf("posecastd: controller token: %s", tokens_.front().c_str());
+  if (!engine_->AddRig({"default", "default"}, &error)) {
+    log_.Printf("posecastd: error rig_load rig=default problem=\"%s\"", error.c_str());
+    return false;
+  }
+  for (const RigConfig& r : config_.rigs) {
+    if (!engine_->AddRig(r, &error)) {
+      log_.Printf("posecastd: error rig_load rig=%s problem=\"%s\"", r.name.c_str(), error.c_str());
+      return false;
+    }
+  }
+  std::vector<std::string> problems;
+  if (!engine_->AddGraph({"default", "default", "default"}, &problems)) {
+    for (const std::string& p : problems) log_.Printf("posecastd: error graph_load problem=\"%s\"", p.c_str());
+    return false;
+  }
+  for (const GraphConfig& g : config_.graphs) {
+    if (!engine_->AddGraph(g, &problems)) {
+      for (const std::string& p : problems) log_.Printf("posecastd: error graph_load problem=\"%s\"", p.c_str());
+      return false;
+    }
+  }
+
+  // Entities: the state directory first (ids and parameter values survive restarts), then
+  // whatever the config declares that the state did not hold.
+  if (config_.state_dir) {
+    std::optional<EngineSnapshot> state = ReadStateFile(*config_.state_dir, &error);
+    if (!state && !error.empty()) {
+      log_.Printf("posecastd: error state_read problem=\"%s\" (starting from the config)", error.c_str());
+    }
+    if (state) {
+      for (const EngineSnapshot::Entity& e : state->entities) {
+        const uint32_t id = engine_->CreateEntity(e.config, e.id, &error);
+        if (id == 0) {
+          log_.Printf("posecastd: warn state_entity_skipped name=%s problem=\"%s\"", e.config.id.c_str(), error.c_str());
+        } else {
+          log_.Printf("posecastd: info entity_restored id=%u name=%s graph=%s", id, e.config.id.c_str(), e.config.graph.c_str());
+        }
+      }
+      engine_->RestoreNextId(state->next_id);
+    }
+    state_writer_ = std::make_unique<StateWriter>(*config_.state_dir, &log_);
+    engine_->set_snapshot_sink(config_.state_interval_ns, [this](EngineSnapshot snap) {
+      state_writer_->Submit(std::move(snap));
+    });
+  }
+  std::vector<EntityConfig> wanted = config_.entities;
+  if (!config_.entities_declared) wanted.push_back(DemoEntity());
+  for (const EntityConfig& w : wanted) {
+    if (engine_->FindEntityByName(w.id) != 0) continue;
+    const uint32_t id = engine_->CreateEntity(w, 0, &error);
+    if (id == 0) {
+      log_.Printf("posecastd: error entity_create problem=\"%s\"", error.c_str());
+      return false;
+    }
+    log_.Printf("posecastd: info entity_created id=%u name=%s graph=%s", id, w.id.c_str(), w.graph.c_str());
+  }
+
+  log_.Printf("posecastd: info config tick_rate_hz=%d workers=%d max_clients=%d entities=%zu state_dir=%s",
+              config_.tick_rate_hz, options.workers, config_.limits.max_clients,
+              engine_->catalog()->entities.size(),
+              config_.state_dir ? config_.state_dir->string().c_str() : "off");
+  log_.Flush();
+
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) {
+    log_.Printf("posecastd: error eventfd problem=\"cannot create\"");
+    return false;
+  }
+  wake_.assign(wake_fd_);
+  const int fd = wake_fd_;
+  engine_->set_on_frames([fd] {
+    const uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(fd, &one, sizeof(one));
+  });
+  engine_->set_tick_hook([this] {
+    if (reload_requested_.exchange(false)) Reload();
+  });
+  signals_.add(SIGTERM);
+  signals_.add(SIGINT);
+  signals_.add(SIGHUP);
+  WaitSignal();
+  WaitWake();
+  DoAccept();
+  if (metrics_acceptor_) DoAcceptMetrics();
+  return true;
+}
+
+void Server::WaitSignal() {
+  signals_.async_wait([this](std::error_code ec, int signal) {
+    if (ec) return;
+    if (signal == SIGHUP) {
+      log_.Printf("posecastd: info signal name=SIGHUP action=reload");
+      reload_requested_.store(true);
+      WaitSignal();
+      return;
+    }
+    log_.Printf("posecastd: info signal name=%s action=shutdown", signal == SIGTERM ? "SIGTERM" : "SIGINT");
+    RequestStop();
+  });
+}
+
+void Server::WaitWake() {
+  wake_.async_read_some(asio::buffer(&wake_value_, sizeof(wake_value_)),
+                        [this](std::error_code ec, size_t) {
+                          if (ec) return;
+                          for (auto& [id, session] : sessions_) session->KickWrite();
+                          WaitWake();
+                        });
+}
+
+void Server::DoAccept() {
+  acceptor_.async_accept([this](std::error_code ec, asio::ip::tcp::socket socket) {
+    if (!acceptor_.is_open()) return;
+    if (!ec) {
+      counters_.accepted.fetch_add(1);
+      if (static_cast<int>(sessions_.size()) >= config_.limits.max_clients) {
+        counters_.refused_full.fetch_add(1);
+        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        sessions_[session->id()] = session;
+        session->Start();
+        session->Fail(protocol::ErrorCode::kServerFull, "too many clients", "server_full");
+      } else {
+        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        sessions_[session->id()] = session;
+        log_.Printf("posecastd: info session_open session=%llu peer=%s",
+                    static_cast<unsigned long long>(session->id()), session->peer().c_str());
+        session->Start();
+      }
+    }
+    DoAccept();
+  });
+}
+
+void Server::DoAcceptMetrics() {
+  metrics_acceptor_->async_accept([this](std::error_code ec, asio::ip::tcp::socket socket) {
+    if (!metrics_acceptor_->is_open()) return;
+    if (!ec) std::make_shared<MetricsConnection>(*this, std::move(socket))->Start();
+    DoAcceptMetrics();
+  });
+}
+
+void Server::Remove(uint64_t id, const std::string& reason) {
+  {
+    std::lock_guard<std::mutex> lock(counters_.disconnect_mutex);
+    ++counters_.disconnects[reason];
+  }
+  log_.Printf("posecastd: info session_closed session=%llu reason=%s",
+              static_cast<unsigned long long>(id), reason.c_str());
+  // Deferred: the session may be inside one of its own handlers.
+  asio::post(io_, [this, id] { sessions_.erase(id); });
+}
+
+void Server::RequestStop() {
+  stop_.store(true);
+}
+
+void Server::Reload() {
+  counters_.reloads.fetch_add(1);
+  if (!config_path_) {
+    log_.Printf("posecastd: info reload skipped=no_config_file");
+    return;
+  }
+  ConfigResult result = LoadConfigFile(*config_path_);
+  if (!result.config) {
+    for (const std::string& p : result.problems) {
+      log_.Printf("posecastd: error reload_refused problem=\"%s\"", p.c_str());
+    }
+    return;
+  }
+  const bool ok = engine_->Reconfigure(*result.config);
+  log_.Printf("posecastd: info reload status=%s entities=%zu", ok ? "ok" : "partial",
+              engine_->catalog()->entities.size());
+}
+
+int Server::Run(int64_t for_ns) {
+  std::thread io_thread([this] { io_.run(); });
+  engine_->Run(stop_, for_ns);
+  // Shutdown: persist, stop accepting, end every session, let the context drain.
+  if (state_writer_) {
+    if (state_writer_->WriteNow(engine_->Snapshot())) {
+      log_.Printf("posecastd: info state_written dir=%s", config_.state_dir->string().c_str());
+    }
+  }
+  asio::post(io_, [this] {
+    std::error_code ec;
+    acceptor_.close(ec);
+    if (metrics_acceptor_) metrics_acceptor_->close(ec);
+    signals_.cancel(ec);
+    wake_.close(ec);
+    std::vector<std::shared_ptr<Session>> live;
+    for (auto& [id, s] : sessions_) live.push_back(s);
+    for (auto& s : live) s->Stop("shutdown");
+  });
+  io_thread.join();
+  wake_fd_ = -1;
+
+  const SampleWindow::Summary d = engine_->TickDurations();
+  const SampleWindow::Summary j = engine_->TickJitter();
+  const EngineCounters& c = engine_->counters();
+  log_.Printf("posecastd: tick statistics: ticks=%" PRIu64 " rate_hz=%d overruns=%" PRIu64
+              " skipped=%" PRIu64 " duration_us p50=%.1f p90=%.1f p99=%.1f max=%.1f"
+              " jitter_us p50=%.1f p99=%.1f max=%.1f frames_sent=%" PRIu64 " frames_dropped=%" PRIu64,
+              c.ticks.load(), engine_->tick_rate_hz(), engine_->overruns(), engine_->skipped_ticks(),
+              d.p50_us, d.p90_us, d.p99_us, d.max_us, j.p50_us, j.p99_us, j.max_us,
+              c.frames_sent.load(), c.frames_dropped.load());
+  log_.Flush();
+  return 0;
+}
+
+std::string Server::MetricsText() {
+  std::ostringstream out;
+  const EngineCounters& c = engine_->counters();
+  auto metric = [&](const char* name, const char* type, const char* help, auto value) {
+    out << "# HELP " << name << " " << help << "\n# TYPE " << name << " " << type << "\n"
+        << name << " " << value << "\n";
+  };
+  metric("posecast_ticks_total", "counter", "Ticks run.", c.ticks.load());
+  metric("posecast_tick_rate_hz", "gauge", "Configured tick rate.", engine_->tick_rate_hz());
+  metric("posecast_tick_overruns_total", "counter", "Ticks whose work ended after the next deadline.", engine_->overruns());
+  metric("posecast_ticks_skipped_total", "counter", "Ticks skipped to catch up after overruns.", engine_->skipped_ticks());
+  auto summary = [&](const char* name, const char* help, const SampleWindow::Summary& s) {
+    out << "# HELP " << name << " " << help << "\n# TYPE " << name << " summary\n";
+    out << name << "{quantile=\"0.5\"} " << s.p50_us * 1e-6 << "\n";
+    out << name << "{quantile=\"0.9\"} " << s.p90_us * 1e-6 << "\n";
+    out << name << "{quantile=\"0.99\"} " << s.p99_us * 1e-6 << "\n";
+    out << name << "{quantile=\"1\"} " << s.max_us * 1e-6 << "\n";
+    out << name << "_count " << s.count << "\n";
+  };
+  summary("posecast_tick_duration_seconds", "Tick work time (evaluate, encode, enqueue) over the recent window.", engine_->TickDurations());
+  summary("posecast_tick_jitter_seconds", "Tick start lateness against its absolute deadline over the recent window.", engine_->TickJitter());
+  metric("posecast_clients", "gauge", "Connected TCP sessions.", sessions_.size());
+  metric("posecast_entities", "gauge", "Live entities.", c.entities.load());
+  metric("posecast_subscriptions", "gauge", "Subscribed (client, entity) pairs.", c.subscriptions.load());
+  out << "# HELP posecast_bytes_sent_total Frame bytes queued per encoding.\n# TYPE posecast_bytes_sent_total counter\n"
+      << "posecast_bytes_sent_total{encoding=\"raw\"} " << c.bytes_raw.load() << "\n"
+      << "posecast_bytes_sent_total{encoding=\"compact\"} " << c.bytes_compact.load() << "\n";
+  metric("posecast_bytes_written_total", "counter", "Bytes written to TCP sockets.", counters_.bytes_written.load());
+  metric("posecast_frames_sent_total", "counter", "Frames queued to subscribers.", c.frames_sent.load());
+  metric("posecast_frames_dropped_total", "counter", "Queued frames overwritten because a client was slow.", c.frames_dropped.load());
+  metric("posecast_keyframes_total", "counter", "Compact blocks sent without a baseline.", c.keyframes.load());
+  metric("posecast_raw_fallbacks_total", "counter", "Compact blocks sent raw (pose not representable).", c.raw_fallbacks.load());
+  metric("posecast_encode_errors_total", "counter", "Blocks that could not be encoded.", c.encode_errors.load());
+  metric("posecast_decode_errors_total", "counter", "Client messages that failed to decode.", counters_.decode_errors.load());
+  metric("posecast_messages_received_total", "counter", "Client messages received.", counters_.messages_received.load());
+  metric("posecast_control_refused_total", "counter", "Control requests or controller hellos refused.", counters_.refused_control.load());
+  metric("posecast_connections_accepted_total", "counter", "TCP connections accepted.", counters_.accepted.load());
+  metric("posecast_connections_refused_full_total", "counter", "Connections refused at the client limit.", counters_.refused_full.load());
+  metric("posecast_reloads_total", "counter", "SIGHUP reloads.", counters_.reloads.load());
+  metric("posecast_log_lines_dropped_total", "counter", "Log lines dropped (ring full).", log_.dropped());
+  {
+    std::lock_guard<std::mutex> lock(counters_.disconnect_mutex);
+    out << "# HELP posecast_disconnects_total Sessions ended, by reason.\n# TYPE posecast_disconnects_total counter\n";
+    for (const auto& [reason, n] : counters_.disconnects) {
+      out << "posecast_disconnects_total{reason=\"" << reason << "\"} " << n << "\n";
+    }
+  }
+  return out.str();
+}
+
+}  // namespace posecast::daemon

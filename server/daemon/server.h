@@ -1,0 +1,93 @@
+// posecastd's network side and lifecycle: the TCP acceptor and session set, the metrics HTTP
+// responder, signals (SIGTERM/SIGINT: clean shutdown; SIGHUP: reload the config), the state
+// directory, and the tick thread running the Engine. The I/O context runs on one thread, so
+// sessions need no strand; the tick thread talks to it only through commands and outboxes.
+#pragma once
+
+#include <asio.hpp>
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "server/daemon/clock.h"
+#include "server/daemon/config.h"
+#include "server/daemon/engine.h"
+#include "server/daemon/log.h"
+#include "server/daemon/session.h"
+#include "server/daemon/state_store.h"
+
+namespace posecast::daemon {
+
+struct ServerCounters {
+  std::atomic<uint64_t> accepted{0};
+  std::atomic<uint64_t> refused_full{0};
+  std::atomic<uint64_t> decode_errors{0};
+  std::atomic<uint64_t> bytes_written{0};
+  std::atomic<uint64_t> messages_received{0};
+  std::atomic<uint64_t> control_requests{0};
+  std::atomic<uint64_t> refused_control{0};
+  std::atomic<uint64_t> reloads{0};
+  std::mutex disconnect_mutex;
+  std::map<std::string, uint64_t> disconnects;  // by reason
+};
+
+class Server {
+ public:
+  // config_path (optional) is re-read on SIGHUP.
+  Server(DaemonConfig config, std::optional<std::filesystem::path> config_path, LogRing& log);
+  ~Server();
+
+  // Loads rigs, graphs and entities (restoring the state directory), binds the listeners and
+  // logs the startup lines. False (with a logged reason) when the daemon cannot start.
+  bool Start();
+  // Runs until SIGTERM/SIGINT or, when for_ns > 0, that long; then shuts down cleanly and writes
+  // the state. Returns the process exit status.
+  int Run(int64_t for_ns);
+  void RequestStop();
+
+  // Used by sessions (I/O thread).
+  Engine& engine() { return *engine_; }
+  LogRing& log() { return log_; }
+  const DaemonConfig& config() const { return config_; }
+  Clock& clock() { return clock_; }
+  ServerCounters& counters() { return counters_; }
+  bool IsControllerToken(const std::string& token) const;
+  void Remove(uint64_t id, const std::string& reason);
+  std::string MetricsText();
+  uint16_t listen_port() const { return listen_port_; }
+  size_t session_count() const { return sessions_.size(); }
+
+ private:
+  void DoAccept();
+  void DoAcceptMetrics();
+  void WaitSignal();
+  void WaitWake();
+  void Reload();
+
+  DaemonConfig config_;
+  std::optional<std::filesystem::path> config_path_;
+  LogRing& log_;
+  SteadyClock clock_;
+  std::unique_ptr<Engine> engine_;
+  std::unique_ptr<StateWriter> state_writer_;
+  asio::io_context io_{1};
+  asio::ip::tcp::acceptor acceptor_{io_};
+  std::optional<asio::ip::tcp::acceptor> metrics_acceptor_;
+  asio::signal_set signals_{io_};
+  int wake_fd_ = -1;
+  asio::posix::stream_descriptor wake_{io_};
+  uint64_t wake_value_ = 0;
+  std::map<uint64_t, std::shared_ptr<Session>> sessions_;
+  uint64_t next_session_id_ = 1;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> reload_requested_{false};
+  uint16_t listen_port_ = 0;
+  ServerCounters counters_;
+  std::vector<std::string> tokens_;
+};
+
+}  // namespace posecast::daemon

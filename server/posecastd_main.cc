@@ -1,0 +1,105 @@
+// posecastd: the fixed-tick animation daemon. Flags (relied on by checks outside the project):
+//   posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR] [--config FILE]
+//             [--for DURATION]
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "server/daemon/config.h"
+#include "server/daemon/log.h"
+#include "server/daemon/server.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
+    "                 [--config FILE] [--for DURATION]\n"
+    "\n"
+    "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
+    "streams joint palettes to clients over TCP.\n"
+    "\n"
+    "  --listen HOST:PORT   TCP address for clients (default 127.0.0.1:7430; port 0 picks one)\n"
+    "  --metrics HOST:PORT  serve Prometheus metrics over HTTP at /metrics (default: off)\n"
+    "  --state-dir DIR      persist entities and parameters in DIR and restore them at start\n"
+    "                       (default: off)\n"
+    "  --config FILE        TOML config: rigs, graphs, entities, listen addresses, tick rate,\n"
+    "                       tokens, limits (re-read on SIGHUP)\n"
+    "  --for DURATION       run that long (e.g. 10s, 2m, 500ms), print tick statistics, exit 0\n"
+    "  --help               print this help and exit\n"
+    "\n"
+    "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
+    "and which waves now and then. Command-line flags override the config file. SIGTERM and\n"
+    "SIGINT shut down cleanly (writing the state directory); SIGHUP reloads the config.\n";
+
+int Usage(const char* problem) {
+  std::fprintf(stderr, "posecastd: %s\n%s", problem, kUsage);
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace posecast::daemon;
+  std::optional<std::string> listen, metrics, state_dir, config_path, for_text;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    auto value = [&](std::optional<std::string>& out) {
+      if (i + 1 >= argc) return false;
+      out = argv[++i];
+      return true;
+    };
+    bool ok = false;
+    if (arg == "--listen") ok = value(listen);
+    else if (arg == "--metrics") ok = value(metrics);
+    else if (arg == "--state-dir") ok = value(state_dir);
+    else if (arg == "--config") ok = value(config_path);
+    else if (arg == "--for") ok = value(for_text);
+    else return Usage(("unknown argument '" + std::string(arg) + "'").c_str());
+    if (!ok) return Usage(("missing value for " + std::string(arg)).c_str());
+  }
+
+  DaemonConfig config;
+  if (config_path) {
+    ConfigResult result = LoadConfigFile(*config_path);
+    if (!result.config) {
+      for (const std::string& p : result.problems) std::fprintf(stderr, "posecastd: %s\n", p.c_str());
+      return 1;
+    }
+    config = std::move(*result.config);
+  }
+  if (listen && !ParseHostPort(*listen, &config.listen)) {
+    return Usage(("--listen: expected HOST:PORT, got '" + *listen + "'").c_str());
+  }
+  if (metrics) {
+    HostPort m;
+    if (!ParseHostPort(*metrics, &m)) {
+      return Usage(("--metrics: expected HOST:PORT, got '" + *metrics + "'").c_str());
+    }
+    config.metrics = m;
+  }
+  if (state_dir) config.state_dir = *state_dir;
+  int64_t for_ns = 0;
+  if (for_text && !ParseDuration(*for_text, &for_ns)) {
+    return Usage(("--for: expected a duration such as 10s or 2m, got '" + *for_text + "'").c_str());
+  }
+
+  // SIGTERM/SIGINT/SIGHUP are handled by the server's signal_set (installed in Start); a peer
+  // that hangs up must not kill the process.
+  std::signal(SIGPIPE, SIG_IGN);
+  LogRing log(stderr);
+  Server server(std::move(config),
+                config_path ? std::optional<std::filesystem::path>(*config_path) : std::nullopt,
+                log);
+  if (!server.Start()) {
+    log.Flush();
+    return 1;
+  }
+  return server.Run(for_ns);
+}

@@ -183,17 +183,54 @@ bool BlendingJob::Run() const {
   bool any_mask = false;
   for (const BlendLayer& layer : layers) any_mask |= !layer.joint_weights.empty();
   // Without masks every slot has the same contributors: gather and order them once.
-  int shared_count = any_mask ? 0 : GatherContributors(layers, 0, contributors.data());
+  const int shared_count = any_mask ? 0 : GatherContributors(layers, 0, contributors.data());
 
-  for (size_t slot = 0; slot < slots; ++slot) {
-    const int count =
-        any_mask ? GatherContributors(layers, slot, contributors.data()) : shared_count;
-    Transform pose = BlendSlot(*this, contributors.data(), count, slot);
-    for (const BlendLayer& additive : additive_layers) {
-      const float w = SlotWeight(additive, slot);
-      if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, pose);
+  if (!any_mask && shared_count == 2 && slots > 0) {
+    // The common 2-way case: same arithmetic as BlendSlot, rotations slerped in batches.
+    const float u = contributors[1].weight / (contributors[0].weight + contributors[1].weight);
+    const float one_minus_u = 1.0f - u;
+    const Transform* first_pose = &PoseOf(*this, contributors[0].index, 0);
+    const Transform* second_pose = &PoseOf(*this, contributors[1].index, 0);
+    SlerpBatch batch;
+    for (size_t chunk = 0; chunk < slots; chunk += SlerpBatch::kCapacity) {
+      const size_t chunk_end = std::min(slots, chunk + SlerpBatch::kCapacity);
+      batch.count = 0;
+      for (size_t slot = chunk; slot < chunk_end; ++slot) {
+        const Transform& first = first_pose[slot];
+        const Transform& second = second_pose[slot];
+        batch.Add(&first.rotation.x, &second.rotation.x, u);
+        // Computed before any store: output may alias an input pose.
+        const glm::vec3 translation = one_minus_u * first.translation + u * second.translation;
+        const glm::vec3 scale = one_minus_u * first.scale + u * second.scale;
+        Transform& out = output[slot];
+        out.translation = translation;
+        out.scale = scale;
+      }
+      batch.Run();
+      for (size_t slot = chunk; slot < chunk_end; ++slot) {
+        const int lane = static_cast<int>(slot - chunk);
+        Transform& out = output[slot];
+        out.rotation.x = batch.out[0][lane];
+        out.rotation.y = batch.out[1][lane];
+        out.rotation.z = batch.out[2][lane];
+        out.rotation.w = batch.out[3][lane];
+        for (const BlendLayer& additive : additive_layers) {
+          const float w = SlotWeight(additive, slot);
+          if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, out);
+        }
+      }
     }
-    output[slot] = pose;
+  } else {
+    for (size_t slot = 0; slot < slots; ++slot) {
+      const int count =
+          any_mask ? GatherContributors(layers, slot, contributors.data()) : shared_count;
+      Transform pose = BlendSlot(*this, contributors.data(), count, slot);
+      for (const BlendLayer& additive : additive_layers) {
+        const float w = SlotWeight(additive, slot);
+        if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, pose);
+      }
+      output[slot] = pose;
+    }
   }
   if (!morph_output.empty()) BlendMorphs(*this);
   return true;

@@ -1,8 +1,10 @@
 #include "anim/clip.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace posecast::anim {
@@ -127,6 +129,32 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
     }
   }
   return {};
+}
+
+void ShareKeyTimes(Clip& clip) {
+  std::vector<float> shared_times;
+  // Distinct ranges so far, as (first, count) in shared_times; few per clip, so a linear scan.
+  std::vector<std::pair<uint32_t, uint32_t>> ranges;
+  for (Track& track : clip.tracks) {
+    const float* times = clip.times.data() + track.first_key;
+    uint32_t found = UINT32_MAX;
+    for (const auto& [first, count] : ranges) {
+      if (count == track.num_keys &&
+          std::equal(times, times + count, shared_times.begin() + first)) {
+        found = first;
+        break;
+      }
+    }
+    if (found == UINT32_MAX) {
+      found = static_cast<uint32_t>(shared_times.size());
+      ranges.emplace_back(found, track.num_keys);
+      shared_times.insert(shared_times.end(), times, times + track.num_keys);
+    }
+    track.first_key = found;
+  }
+  clip.times = std::move(shared_times);
+  std::stable_sort(clip.tracks.begin(), clip.tracks.end(),
+                   [](const Track& a, const Track& b) { return a.first_key < b.first_key; });
 }
 
 }  // namespace posecast::anim

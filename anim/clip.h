@@ -49,4 +49,11 @@ struct Clip {
   std::string Validate(const Skeleton& skeleton) const;
 };
 
+// Load-time optimisation, optional and result-preserving: tracks whose key times are identical
+// (glTF exporters usually give every channel of an animation the same input accessor) are made
+// to share one range of `times`, and tracks are reordered so that sharers are adjacent. The
+// SamplingJob then finds the key interval once per shared range instead of once per track.
+// Samples are bit-identical before and after; contexts must be sized after calling it.
+void ShareKeyTimes(Clip& clip);
+
 }  // namespace posecast::anim

@@ -39,11 +39,9 @@ inline void Normalize4(float* q, const float* fallback) {
   for (int c = 0; c < 4; ++c) q[c] *= inv_length;
 }
 
+// Same arithmetic as the batched path in SamplingJob::Run (bit-identical results).
 inline void SlerpKeys(const float* a, const float* b, float u, float* out) {
-  const float cos_ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-  const SlerpWeights w = ComputeSlerpWeights(cos_ab, u);
-  for (int c = 0; c < 4; ++c) out[c] = w.wa * a[c] + w.wb * b[c];
-  if (w.normalize) Normalize4(out, a);
+  slerp_detail::SlerpLane<float>(a, b, u, out);
 }
 
 // glTF 2.0 Appendix C (cubic spline): with s in [0,1] and td = t1 - t0,
@@ -162,30 +160,92 @@ bool SamplingJob::Run() const {
     std::copy(skeleton->rest_morph_weights.begin(), skeleton->rest_morph_weights.end(),
               morph_weights.begin());
   }
+  const float t = time;
   const Track* tracks = clip->tracks.data();
+  const float* all_times = clip->times.data();
+  const float* all_values = clip->values.data();
   uint32_t* cursors = context->cursors.data();
   const size_t num_tracks = clip->tracks.size();
+
+  // LINEAR tracks (nearly all of them in practice) are sampled inline; their rotations are
+  // collected and slerped four at a time. Everything else goes through SampleTrack.
+  SlerpBatch batch;
+  float* batch_targets[SlerpBatch::kCapacity];
+  const auto flush = [&] {
+    batch.Run();
+    for (int lane = 0; lane < batch.count; ++lane) {
+      for (int c = 0; c < 4; ++c) batch_targets[lane][c] = batch.out[c][lane];
+    }
+    batch.count = 0;
+  };
+  // Key interval of the last LINEAR track's range of times, reused by the following tracks
+  // that share it.
+  uint32_t range_first = UINT32_MAX;
+  uint32_t range_count = 0;
+  uint32_t range_key = 0;
+  bool range_hold = true;
+  float range_u = 0.0f;
   for (size_t i = 0; i < num_tracks; ++i) {
     const Track& track = tracks[i];
-    Transform& out = output[static_cast<size_t>(track.slot)];
+    float* out;
     switch (track.path) {
       case TrackPath::kTranslation:
-        SampleTrack(*clip, track, time, cursors[i], &out.translation.x);
+        out = &output[static_cast<size_t>(track.slot)].translation.x;
         break;
       case TrackPath::kRotation:
-        SampleTrack(*clip, track, time, cursors[i], &out.rotation.x);
+        out = &output[static_cast<size_t>(track.slot)].rotation.x;
         break;
       case TrackPath::kScale:
-        SampleTrack(*clip, track, time, cursors[i], &out.scale.x);
+        out = &output[static_cast<size_t>(track.slot)].scale.x;
         break;
-      case TrackPath::kWeights:
+      default:
         // Only the skinned mesh's weights are part of the pose; other nodes' are ignored here.
         if (!morph_weights.empty() && track.slot == skeleton->mesh_slot) {
-          SampleTrack(*clip, track, time, cursors[i], morph_weights.data());
+          SampleTrack(*clip, track, t, cursors[i], morph_weights.data());
         }
-        break;
+        continue;
+    }
+    if (track.interpolation != Interpolation::kLinear) {
+      SampleTrack(*clip, track, t, cursors[i], out);
+      continue;
+    }
+    const float* values = all_values + track.first_value;
+    const uint32_t width = track.width;
+    if (track.first_key != range_first || track.num_keys != range_count) {
+      // A new range of key times (tracks sharing one, see ShareKeyTimes, are adjacent).
+      range_first = track.first_key;
+      range_count = track.num_keys;
+      const float* times = all_times + track.first_key;
+      const uint32_t n = track.num_keys;
+      if (n == 1 || !(t > times[0])) {
+        range_hold = true;
+        range_key = 0;
+      } else if (t >= times[n - 1]) {
+        range_hold = true;
+        range_key = n - 1;
+      } else {
+        range_hold = false;
+        range_key = FindKeyInterval(times, n, t, cursors[i]);
+        range_u = (t - times[range_key]) / (times[range_key + 1] - times[range_key]);
+      }
+    }
+    cursors[i] = range_key;
+    if (range_hold) {
+      Copy(values + range_key * width, width, out);
+      continue;
+    }
+    const float u = range_u;
+    const float* key0 = values + range_key * width;
+    const float* key1 = key0 + width;
+    if (track.path == TrackPath::kRotation) {
+      batch_targets[batch.Add(key0, key1, u)] = out;
+      if (batch.full()) flush();
+    } else {
+      const float one_minus_u = 1.0f - u;
+      for (int c = 0; c < 3; ++c) out[c] = one_minus_u * key0[c] + u * key1[c];
     }
   }
+  flush();
   return true;
 }
 

@@ -13,78 +13,173 @@
 
 #include <cmath>
 #include <glm/gtc/quaternion.hpp>
+#include <type_traits>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace posecast::anim {
 namespace slerp_detail {
 
-// acos(x) for x in [0, 1]: sqrt(1-x) * P(x), Abramowitz & Stegun 4.4.46 (|error| <= 2e-8).
-inline float AcosUnitInterval(float x) {
-  const float p =
-      1.5707963050f +
-      x * (-0.2145988016f +
-           x * (0.0889789874f +
-                x * (-0.0501743046f +
-                     x * (0.0308918810f +
-                          x * (-0.0170881256f + x * (0.0066700901f + x * -0.0012624911f))))));
-  return std::sqrt(1.0f - x) * p;
+// The slerp arithmetic is written once, as a template over the number type: float for single
+// slerps, F4 (four SSE lanes) for batches. Both evaluate the same operations in the same order,
+// so batched and single results are bit-identical.
+inline float Select(bool mask, float if_true, float if_false) { return mask ? if_true : if_false; }
+inline float Sqrt(float x) { return std::sqrt(x); }
+
+#if defined(__SSE2__)
+struct F4 {
+  __m128 v;
+};
+struct M4 {
+  __m128 v;  // all-ones lanes are true
+};
+inline F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
+inline F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
+inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+inline F4 operator/(F4 a, F4 b) { return {_mm_div_ps(a.v, b.v)}; }
+inline M4 operator<(F4 a, F4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
+inline M4 operator>(F4 a, F4 b) { return {_mm_cmpgt_ps(a.v, b.v)}; }
+inline F4 Select(M4 m, F4 if_true, F4 if_false) {
+  return {_mm_or_ps(_mm_and_ps(m.v, if_true.v), _mm_andnot_ps(m.v, if_false.v))};
+}
+inline F4 Sqrt(F4 x) { return {_mm_sqrt_ps(x.v)}; }
+#endif
+
+template <class T>
+inline T Constant(float c) {
+  if constexpr (std::is_same_v<T, float>) {
+    return c;
+  } else {
+    return T{_mm_set1_ps(c)};
+  }
+}
+
+// acos(x) = sqrt(1-x) * AcosPolynomial(x) for x in [0, 1], Abramowitz & Stegun 4.4.46
+// (|error| <= 2e-8).
+template <class T>
+inline T AcosPolynomial(T x) {
+  const auto c = [](float k) { return Constant<T>(k); };
+  return c(1.5707963050f) +
+         x * (c(-0.2145988016f) +
+              x * (c(0.0889789874f) +
+                   x * (c(-0.0501743046f) +
+                        x * (c(0.0308918810f) +
+                             x * (c(-0.0170881256f) +
+                                  x * (c(0.0066700901f) + x * c(-0.0012624911f)))))));
 }
 
 // sin(x) for x in [-π/2, π/2]: Taylor series to x^13 (truncation error below 7e-10).
-inline float SinHalfPi(float x) {
-  const float x2 = x * x;
-  const float p =
-      1.0f + x2 * (-1.0f / 6.0f +
-                   x2 * (1.0f / 120.0f +
-                         x2 * (-1.0f / 5040.0f +
-                               x2 * (1.0f / 362880.0f +
-                                     x2 * (-1.0f / 39916800.0f + x2 * (1.0f / 6227020800.0f))))));
-  return x * p;
+template <class T>
+inline T SinHalfPi(T x) {
+  const auto c = [](float k) { return Constant<T>(k); };
+  const T x2 = x * x;
+  return x * (c(1.0f) +
+              x2 * (c(-1.0f / 6.0f) +
+                    x2 * (c(1.0f / 120.0f) +
+                          x2 * (c(-1.0f / 5040.0f) + x2 * (c(1.0f / 362880.0f) +
+                                                           x2 * (c(-1.0f / 39916800.0f) +
+                                                                 x2 * c(1.0f / 6227020800.0f)))))));
 }
 
 // Below this cos θ the angle is large enough for the sine ratio (θ > ~1e-3 rad).
 inline constexpr float kNearlyEqualCos = 0.9999995f;
 
-}  // namespace slerp_detail
-
-// Weights (wa, wb) with slerp(a, b, u) = wa*a + wb*b for unit a, b and u in [0, 1]; wb carries
-// the sign that takes b onto a's hemisphere. `normalize` is set when the caller must normalise
-// (the nearly-equal lerp case).
-struct SlerpWeights {
-  float wa;
-  float wb;
-  bool normalize;
-};
-
-inline SlerpWeights ComputeSlerpWeights(float cos_ab, float u) {
-  const float sign = cos_ab < 0.0f ? -1.0f : 1.0f;
-  const float d = cos_ab * sign;
-  if (d > slerp_detail::kNearlyEqualCos) return {1.0f - u, u * sign, true};
-  const float theta = slerp_detail::AcosUnitInterval(d);
-  // sin θ from cos θ without cancellation: 1-d is exact for d in [0.5, 1].
-  const float sin_theta = std::sqrt((1.0f - d) * (1.0f + d));
-  const float inv_sin = 1.0f / sin_theta;
-  return {slerp_detail::SinHalfPi((1.0f - u) * theta) * inv_sin,
-          slerp_detail::SinHalfPi(u * theta) * inv_sin * sign, false};
+// One slerp (or one per lane), branch-free: every lane evaluates the trigonometric path on a
+// finite argument, and nearly equal lanes then select normalised-lerp weights instead.
+template <class T>
+inline void SlerpLane(const T a[4], const T b[4], T u, T out[4]) {
+  const T one = Constant<T>(1.0f);
+  const T cos_ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+  const T sign = Select(cos_ab < Constant<T>(0.0f), Constant<T>(-1.0f), one);
+  const T d = cos_ab * sign;
+  const auto nearly_equal = d > Constant<T>(kNearlyEqualCos);
+  const T dc = Select(nearly_equal, Constant<T>(kNearlyEqualCos), d);
+  const T root = Sqrt(one - dc);  // 1-dc is exact for dc in [0.5, 1]
+  const T theta = root * AcosPolynomial(dc);
+  const T inv_sin_theta = one / (root * Sqrt(one + dc));
+  const T wa_trig = SinHalfPi((one - u) * theta) * inv_sin_theta;
+  const T wb_trig = SinHalfPi(u * theta) * inv_sin_theta;
+  const T wa = Select(nearly_equal, one - u, wa_trig);
+  const T wb = Select(nearly_equal, u, wb_trig) * sign;
+  T r[4];
+  for (int c = 0; c < 4; ++c) r[c] = wa * a[c] + wb * b[c];
+  const T inv_length = one / Sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
+  const T scale = Select(nearly_equal, inv_length, one);
+  for (int c = 0; c < 4; ++c) out[c] = r[c] * scale;
 }
+
+}  // namespace slerp_detail
 
 // slerp(a, b, u) the short way (b is negated when a·b < 0). a, b unit; u in [0, 1] (u = 0 gives
 // a, u = 1 gives ±b up to rounding).
 inline glm::quat SlerpShortWay(const glm::quat& a, const glm::quat& b, float u) {
-  const float cos_ab = a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w;
-  const SlerpWeights w = ComputeSlerpWeights(cos_ab, u);
-  glm::quat r;
-  r.x = w.wa * a.x + w.wb * b.x;
-  r.y = w.wa * a.y + w.wb * b.y;
-  r.z = w.wa * a.z + w.wb * b.z;
-  r.w = w.wa * a.w + w.wb * b.w;
-  if (w.normalize) {
-    const float inv_len = 1.0f / std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z + r.w * r.w);
-    r.x *= inv_len;
-    r.y *= inv_len;
-    r.z *= inv_len;
-    r.w *= inv_len;
-  }
-  return r;
+  const float qa[4] = {a.x, a.y, a.z, a.w};
+  const float qb[4] = {b.x, b.y, b.z, b.w};
+  float r[4];
+  slerp_detail::SlerpLane<float>(qa, qb, u, r);
+  glm::quat q;
+  q.x = r[0];
+  q.y = r[1];
+  q.z = r[2];
+  q.w = r[3];
+  return q;
 }
+
+// Many independent slerps at once, structure-of-arrays (x, y, z, w rows), for the per-tick
+// loops; four lanes at a time with SSE2. Same results as SlerpShortWay, lane for lane.
+struct SlerpBatch {
+  static constexpr int kCapacity = 32;  // a multiple of 4
+  alignas(16) float a[4][kCapacity];
+  alignas(16) float b[4][kCapacity];
+  alignas(16) float u[kCapacity];
+  alignas(16) float out[4][kCapacity];
+  int count = 0;
+
+  bool full() const { return count == kCapacity; }
+  // Appends slerp(qa, qb, weight) from x,y,z,w arrays; returns its lane.
+  int Add(const float* qa, const float* qb, float weight) {
+    const int lane = count++;
+    for (int c = 0; c < 4; ++c) {
+      a[c][lane] = qa[c];
+      b[c][lane] = qb[c];
+    }
+    u[lane] = weight;
+    return lane;
+  }
+  // out[.][i] = slerp(a[.][i], b[.][i], u[i]) for i < count.
+  void Run() {
+#if defined(__SSE2__)
+    // Pad to whole vectors with identity slerps so no lane reads an unset value.
+    for (int i = count; i % 4 != 0; ++i) {
+      for (int c = 0; c < 4; ++c) a[c][i] = b[c][i] = c == 3 ? 1.0f : 0.0f;
+      u[i] = 0.0f;
+    }
+    using slerp_detail::F4;
+    for (int i = 0; i < count; i += 4) {
+      const F4 qa[4] = {{_mm_load_ps(&a[0][i])},
+                        {_mm_load_ps(&a[1][i])},
+                        {_mm_load_ps(&a[2][i])},
+                        {_mm_load_ps(&a[3][i])}};
+      const F4 qb[4] = {{_mm_load_ps(&b[0][i])},
+                        {_mm_load_ps(&b[1][i])},
+                        {_mm_load_ps(&b[2][i])},
+                        {_mm_load_ps(&b[3][i])}};
+      F4 r[4];
+      slerp_detail::SlerpLane<F4>(qa, qb, F4{_mm_load_ps(&u[i])}, r);
+      for (int c = 0; c < 4; ++c) _mm_store_ps(&out[c][i], r[c].v);
+    }
+#else
+    for (int i = 0; i < count; ++i) {
+      const float qa[4] = {a[0][i], a[1][i], a[2][i], a[3][i]};
+      const float qb[4] = {b[0][i], b[1][i], b[2][i], b[3][i]};
+      float r[4];
+      slerp_detail::SlerpLane<float>(qa, qb, u[i], r);
+      for (int c = 0; c < 4; ++c) out[c][i] = r[c];
+    }
+#endif
+  }
+};
 
 }  // namespace posecast::anim

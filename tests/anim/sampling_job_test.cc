@@ -383,5 +383,75 @@ TEST(SamplingJob, AnimatedFieldsFromTheClipRestPoseElsewhere) {
   EXPECT_EQ(morphs[1], 0.5f);
 }
 
+TEST(ShareKeyTimes, SamplesAreBitIdentical) {
+  const Skeleton rig = testing::MakeBranchingRig(12);
+  Clip clip = testing::MakeWaveClip(rig, 25, 1.5f, 0.4f);
+  // Mix in tracks with their own times, STEP and CUBICSPLINE, between the shared ones.
+  AddTrack(clip, 3, TrackPath::kScale, Interpolation::kStep, {0.1f, 0.7f}, {1, 1, 1, 2, 2, 2});
+  AddTrack(clip, 4, TrackPath::kScale, Interpolation::kCubicSpline, {0.0f, 0.9f},
+           {0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0, 1, 2, 2, 2, 0, 0, 0});
+  AddTrack(clip, 5, TrackPath::kScale, Interpolation::kLinear, {0.2f, 0.3f, 1.1f},
+           {1, 1, 1, 3, 3, 3, 1, 2, 1});
+  std::swap(clip.tracks[1], clip.tracks[clip.tracks.size() - 2]);
+  ASSERT_EQ(clip.Validate(rig), "");
+  Clip shared = clip;
+  ShareKeyTimes(shared);
+  ASSERT_EQ(shared.Validate(rig), "");
+  EXPECT_EQ(shared.num_tracks(), clip.num_tracks());
+  EXPECT_LT(shared.times.size(), clip.times.size() / 10);
+
+  SamplingContext context, shared_context;
+  context.Resize(clip.num_tracks());
+  shared_context.Resize(shared.num_tracks());
+  std::vector<Transform> expected(12), actual(12);
+  for (float t = -0.1f; t < 1.7f; t += 0.0123f) {
+    SamplingJob job;
+    job.skeleton = &rig;
+    job.clip = &clip;
+    job.context = &context;
+    job.time = t;
+    job.output = expected;
+    ASSERT_TRUE(job.Run());
+    job.clip = &shared;
+    job.context = &shared_context;
+    job.output = actual;
+    ASSERT_TRUE(job.Run());
+    for (size_t i = 0; i < 12; ++i) {
+      ASSERT_EQ(actual[i].translation, expected[i].translation) << "t=" << t << " slot " << i;
+      ASSERT_EQ(actual[i].rotation, expected[i].rotation) << "t=" << t << " slot " << i;
+      ASSERT_EQ(actual[i].scale, expected[i].scale) << "t=" << t << " slot " << i;
+    }
+  }
+}
+
+TEST(SamplingJob, BatchedRotationsEqualSampleTrack) {
+  // The job slerps LINEAR rotations in batches; SampleTrack does them one by one.
+  const Skeleton rig = testing::MakeBranchingRig(40);  // more than one batch of rotations
+  const Clip clip = testing::MakeWaveClip(rig, 9, 2.0f, 1.0f);
+  SamplingContext context;
+  context.Resize(clip.num_tracks());
+  std::vector<Transform> pose(40);
+  for (float t = 0.0f; t <= 2.0f; t += 0.037f) {
+    SamplingJob job;
+    job.skeleton = &rig;
+    job.clip = &clip;
+    job.context = &context;
+    job.time = t;
+    job.output = pose;
+    ASSERT_TRUE(job.Run());
+    for (const Track& track : clip.tracks) {
+      if (track.path != TrackPath::kRotation) continue;
+      uint32_t cursor = 0;
+      float q[4];
+      SampleTrack(clip, track, t, cursor, q);
+      const glm::quat& r = pose[static_cast<size_t>(track.slot)].rotation;
+      ASSERT_EQ(r.x, q[0]);
+      ASSERT_EQ(r.y, q[1]);
+      ASSERT_EQ(r.z, q[2]);
+      ASSERT_EQ(r.w, q[3]);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace posecast::anim

@@ -13,8 +13,9 @@ namespace posecast::default_rig::dmath {
 inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kTwoPi = 2.0 * kPi;
 
-// sin/cos by quadrant reduction and Taylor series on [-pi/4, pi/4] (error below 1e-15 for
-// |x| < 1e4, far beyond what the generator needs).
+// sin/cos by quadrant reduction and Taylor series on [-pi/4, pi/4]. Absolute error below
+// 1e-15 + 2e-16 |x| (the reduction's rounding grows with |x|); the generator's arguments stay
+// within a few turns.
 double Sin(double x);
 double Cos(double x);
 

@@ -177,7 +177,8 @@ std::vector<Part> Parts(const RawCharacter& c) {
   return parts;
 }
 
-// Appends one capsule; returns the index of its first vertex.
+// Appends one capsule (vertices to `positions`, triangles to mesh.indices); the chest part also
+// lists its vertices in `chest_vertices` for the morph target.
 void AddCapsule(const Part& part, RawMesh& mesh, std::vector<dvec3>& positions,
                 std::vector<size_t>& chest_vertices) {
   const dvec3 axis_vec = part.b - part.a;

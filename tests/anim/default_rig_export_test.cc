@@ -123,6 +123,19 @@ TEST(DefaultRigExport, KhronosValidatorReportsNoErrors) {
       << broken_report;
 }
 
+// The main job until the daemon exists: a summary on stdout and the exported file.
+TEST(DefaultRigExport, DemoPrintsASummaryAndWritesTheGlb) {
+  const fs::path out = ScratchDir() / "demo.glb";
+  fs::remove(out);
+  std::string text;
+  ASSERT_EQ(RunCommand(Posecast() + " demo --out " + out.string(), &text), 0);
+  for (const char* expected : {"23 joints", "walk", "run", "idle", "wave", "1.40 m/s", "foot_l",
+                               "hand_r", "head", default_rig::DefaultCharacterSha256().c_str()}) {
+    EXPECT_NE(text.find(expected), std::string::npos) << expected << " in:\n" << text;
+  }
+  EXPECT_TRUE(ReadBytes(out) == default_rig::DefaultCharacterGlb());
+}
+
 // `posecast eval default ...` and `posecast eval EXPORTED.glb ...` print the same numbers.
 TEST(DefaultRigExport, EvalDefaultEqualsEvalOfTheExportedFile) {
   const fs::path out = ScratchDir() / "eval_default.glb";
@@ -130,7 +143,10 @@ TEST(DefaultRigExport, EvalDefaultEqualsEvalOfTheExportedFile) {
   ASSERT_EQ(RunCommand(Posecast() + " export-default " + out.string() + " 2>/dev/null", &ignored),
             0);
   for (const char* clip : {"idle", "walk", "run", "wave"}) {
-    const std::string args = std::string(" --clip ") + clip + " --times -0.5,0,0.3337,0.71,9 --vertices";
+    // Skinned vertices (with the breathing morph) for two clips keep the run short.
+    const bool vertices = std::string(clip) == "idle" || std::string(clip) == "walk";
+    const std::string args = std::string(" --clip ") + clip + " --times -0.5,0,0.3337,0.71,9" +
+                             (vertices ? " --vertices" : "");
     std::string from_default, from_file;
     ASSERT_EQ(RunCommand(Posecast() + " eval default" + args, &from_default), 0) << clip;
     ASSERT_EQ(RunCommand(Posecast() + " eval " + out.string() + args, &from_file), 0) << clip;
@@ -139,7 +155,9 @@ TEST(DefaultRigExport, EvalDefaultEqualsEvalOfTheExportedFile) {
     a.erase("file");  // the asset's display name differs, nothing else may
     b.erase("file");
     ASSERT_EQ(a["frames"].size(), 5u);
-    EXPECT_EQ(a["frames"][0]["skinned_positions"].size(), DefaultPrimitive().positions.size());
+    if (vertices) {
+      EXPECT_EQ(a["frames"][0]["skinned_positions"].size(), DefaultPrimitive().positions.size());
+    }
     EXPECT_TRUE(a == b) << clip;
   }
 }

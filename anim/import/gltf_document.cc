@@ -402,8 +402,14 @@ bool LoadDocument(std::span<const uint8_t> bytes, const std::filesystem::path& b
     return false;
   }
 
-  // tinygltf decodes the buffers. It sees either the checked JSON text or a GLB rebuilt with
-  // exact, padded chunk lengths, so its own (incomplete) chunk checks cannot be tripped.
+  // tinygltf decodes the buffers (data URIs, the BIN chunk, external files) and nothing else:
+  // it gets only the checked asset and buffers, in JSON text or in a GLB rebuilt with exact,
+  // padded chunk lengths, so neither its partial checks nor its silent drops can matter. All
+  // other structure is read by our own checked readers, which name the exact glTF path.
+  const std::string mini =
+      Json{{"asset", root["asset"]}, {"buffers", root.contains("buffers") ? root["buffers"] : Json::array()}}
+          .dump();
+  c.json = mini;
   tinygltf::TinyGLTF loader;
   FsPolicy policy{allow_external};
   loader.SetFsCallbacks(tinygltf::FsCallbacks{&FsFileExists, &FsExpand, &FsRead, &FsWrite, &policy});

@@ -115,6 +115,10 @@ struct Importer {
             return Fail(Path(Path(path, "children"), c) + ": index " + value.dump() +
                         " out of range (" + std::to_string(count) + " nodes)");
           }
+          if (child == i) {
+            return Fail(Path(Path(path, "children"), c) + ": node " + std::to_string(i) +
+                        " is its own child");
+          }
           node.children.push_back(static_cast<int>(child));
         }
       }
@@ -573,12 +577,14 @@ struct Importer {
         if (!ok) return Fail(Path("extensionsRequired", i) + ": unsupported extension " + name);
       }
     }
-    if (!detail::CheckAllAccessors(doc, &error) || !ReadNodes() || !ReadScenes() ||
-        !detail::ReadMeshes(doc, &meshes, warnings, &error) || !ReadAnimations()) {
+    // Referenced accessors are checked where they are used (errors name the reference);
+    // CheckAllAccessors then covers the unreferenced ones.
+    if (!ReadNodes() || !ReadScenes() || !detail::ReadMeshes(doc, &meshes, warnings, &error) ||
+        !ReadAnimations()) {
       return false;
     }
     asset->num_nodes = static_cast<int>(nodes.size());
-    if (!ReadSkins(asset)) return false;
+    if (!ReadSkins(asset) || !detail::CheckAllAccessors(doc, &error)) return false;
     if (static_cast<int>(nodes.size()) <= kMaxSlots) {
       std::vector<bool> all(nodes.size(), true);
       asset->nodes.skin = -1;

@@ -203,6 +203,8 @@ Renderer::~Renderer() {
   if (text_vbo_) glDeleteBuffers(1, &text_vbo_);
   if (text_vao_) glDeleteVertexArrays(1, &text_vao_);
   if (feedback_buffer_) glDeleteBuffers(1, &feedback_buffer_);
+  if (capture_framebuffer_) glDeleteFramebuffers(1, &capture_framebuffer_);
+  if (capture_color_) glDeleteRenderbuffers(1, &capture_color_);
 }
 
 bool Renderer::BuildSkinProgram(bool capture, Program* p, std::string* error) {
@@ -251,6 +253,17 @@ bool Renderer::Init(std::string* error) {
   glGenBuffers(1, &pose_buffer_);
   glGenTextures(1, &pose_texture_);
   glGenBuffers(1, &feedback_buffer_);
+  // Transform feedback draws need a complete framebuffer even with rasterisation off (a
+  // surfaceless context has none by default).
+  glGenFramebuffers(1, &capture_framebuffer_);
+  glGenRenderbuffers(1, &capture_color_);
+  glBindRenderbuffer(GL_RENDERBUFFER, capture_color_);
+  glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, 1, 1);
+  GLint previous = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previous);
+  glBindFramebuffer(GL_FRAMEBUFFER, capture_framebuffer_);
+  glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, capture_color_);
+  glBindFramebuffer(GL_FRAMEBUFFER, static_cast<GLuint>(previous));
   const GLenum status = glGetError();
   if (status != GL_NO_ERROR) {
     *error = "OpenGL error " + std::to_string(status) + " while setting up the renderer";
@@ -261,6 +274,8 @@ bool Renderer::Init(std::string* error) {
 
 int Renderer::AddMesh(const skinning::MeshAsset& asset, std::string* error) {
   const skinning::SkinMesh& m = asset.mesh;
+  while (glGetError() != GL_NO_ERROR) {
+  }  // report only this upload's errors
   if (m.num_vertices() == 0 || m.indices.empty()) {
     *error = "mesh has no triangles";
     return -1;
@@ -474,6 +489,9 @@ bool Renderer::Capture(const DrawItem& item, std::span<glm::vec3> positions,
     return false;
   }
   UploadPoses(std::span<const DrawItem>(&item, 1));
+  GLint previous_framebuffer = 0;
+  glGetIntegerv(GL_DRAW_FRAMEBUFFER_BINDING, &previous_framebuffer);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, capture_framebuffer_);
   const size_t bytes = n * 6 * sizeof(float);
   glBindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, feedback_buffer_);
   if (bytes > feedback_capacity_) {
@@ -497,6 +515,7 @@ bool Renderer::Capture(const DrawItem& item, std::span<glm::vec3> positions,
   GLuint written = 0;
   glGetQueryObjectuiv(query, GL_QUERY_RESULT, &written);
   glDeleteQueries(1, &query);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, static_cast<GLuint>(previous_framebuffer));
   glBindVertexArray(0);
   glUseProgram(0);
   bool ok = written == n;

@@ -83,7 +83,7 @@ class Renderer {
   unsigned text_program_ = 0, text_vao_ = 0, text_vbo_ = 0;
   int text_viewport_ = -1, text_color_ = -1;
   std::vector<float> text_vertices_;
-  unsigned feedback_buffer_ = 0;
+  unsigned feedback_buffer_ = 0, capture_framebuffer_ = 0, capture_color_ = 0;
   size_t feedback_capacity_ = 0;
 };
 

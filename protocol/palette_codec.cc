@@ -1,0 +1,751 @@
+#include "protocol/palette_codec.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+namespace posecast::protocol {
+
+namespace {
+
+constexpr uint8_t kFlagCompact = 0x01;
+constexpr uint8_t kFlagPiece = 0x02;
+constexpr int kBaselineShift = 2;
+constexpr uint8_t kFlagReserved = 0xF0;
+constexpr uint32_t kMaxPayloadBytes = 1u << 20;
+constexpr uint32_t kMaxAge = 65535;
+constexpr int kPayloadLengthReserve = 3;  // varint bytes reserved for payloads < 2^21
+
+size_t VarintSize(uint32_t v) { return v < (1u << 7) ? 1 : v < (1u << 14) ? 2 : v < (1u << 21) ? 3 : v < (1u << 28) ? 4 : 5; }
+
+size_t PutVarint(uint8_t* out, uint32_t v) {
+  size_t n = 0;
+  while (v >= 0x80u) {
+    out[n++] = static_cast<uint8_t>(v | 0x80u);
+    v >>= 7;
+  }
+  out[n++] = static_cast<uint8_t>(v);
+  return n;
+}
+
+void ToAffine(const glm::mat4& m, float out[12]) {
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 3; ++r) out[c * 3 + r] = m[c][r];
+  }
+}
+
+glm::mat4 FromAffine(const float in[12]) {
+  glm::mat4 m(1.0f);
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 3; ++r) m[c][r] = in[c * 3 + r];
+  }
+  return m;
+}
+
+// Rounded division with floor semantics: round(num / den) with ties towards +infinity, den > 0.
+int64_t RoundDiv(int64_t num, int64_t den) {
+  const int64_t n2 = 2 * num + den;
+  const int64_t d2 = 2 * den;
+  int64_t q = n2 / d2;
+  if ((n2 % d2 != 0) && ((n2 < 0) != (d2 < 0))) --q;
+  return q;
+}
+
+// Prediction for one integer component (PROTOCOL.md §7.4).
+int64_t Predict(int32_t a, const int32_t* b, uint32_t age_a, uint32_t gap_b) {
+  if (b == nullptr) return a;
+  return static_cast<int64_t>(a) +
+         RoundDiv((static_cast<int64_t>(a) - *b) * static_cast<int64_t>(age_a), gap_b);
+}
+
+struct JointPrediction {
+  bool rotation_valid = false;  // prediction's dropped index
+  uint8_t rotation_index = 0;
+  int64_t rotation[3] = {0, 0, 0};
+  int64_t translation[3] = {0, 0, 0};
+  int64_t scale[3] = {0, 0, 0};
+};
+
+JointPrediction PredictJoint(const RigCodec& rig, int j, const Baselines& base, uint32_t age_a,
+                             uint32_t gap_b) {
+  JointPrediction p;
+  const QuantizedJoint& a = base.a != nullptr ? base.a->joints[j] : rig.bind_reference[j];
+  const QuantizedJoint* b = base.a != nullptr && base.b != nullptr ? &base.b->joints[j] : nullptr;
+  p.rotation_index = a.rotation_index;
+  const bool b_rotation = b != nullptr && b->rotation_index == a.rotation_index;
+  for (int k = 0; k < 3; ++k) {
+    p.rotation[k] = Predict(a.rotation[k], b_rotation ? &b->rotation[k] : nullptr, age_a, gap_b);
+    p.translation[k] = Predict(a.translation[k], b ? &b->translation[k] : nullptr, age_a, gap_b);
+    p.scale[k] = Predict(a.scale[k], b ? &b->scale[k] : nullptr, age_a, gap_b);
+  }
+  return p;
+}
+
+bool Residuals(const int32_t value[3], const int64_t pred[3], int64_t out[3]) {
+  for (int k = 0; k < 3; ++k) {
+    out[k] = static_cast<int64_t>(value[k]) - pred[k];
+    if (out[k] < INT32_MIN || out[k] > INT32_MAX) return false;
+  }
+  return true;
+}
+
+int GroupWidth(const int64_t r[3], uint32_t z[3]) {
+  uint32_t any = 0;
+  for (int k = 0; k < 3; ++k) {
+    z[k] = ZigZag(static_cast<int32_t>(r[k]));
+    any |= z[k];
+  }
+  return std::bit_width(any);
+}
+
+// Three zig-zag values of `width` bits each, after their width has been written.
+bool WriteValues(BitWriter& w, const uint32_t z[3], int width) {
+  for (int k = 0; k < 3; ++k) {
+    if (!w.Bits(z[k], width)) return false;
+  }
+  return true;
+}
+
+bool ReadValues(BitReader& r, uint32_t width, int64_t out[3]) {
+  uint32_t any = 0;
+  for (int k = 0; k < 3; ++k) {
+    uint32_t z = 0;
+    if (!r.Bits(z, static_cast<int>(width))) return false;
+    any |= z;
+    out[k] = UnZigZag(z);
+  }
+  // The width must be the smallest that holds the values (one encoding per value).
+  if (static_cast<uint32_t>(std::bit_width(any)) != width) return r.Fail(WireError::kOutOfRange);
+  return true;
+}
+
+// Translation / scale group: 1 bit nonzero; then gamma(width) and three values.
+bool WriteGroup(BitWriter& w, const int64_t r[3]) {
+  uint32_t z[3];
+  const int width = GroupWidth(r, z);
+  if (width == 0) return w.Bits(0, 1);
+  return w.Bits(1, 1) && w.Gamma(static_cast<uint32_t>(width)) && WriteValues(w, z, width);
+}
+
+bool ReadGroup(BitReader& r, int64_t out[3]) {
+  uint32_t nonzero = 0;
+  if (!r.Bits(nonzero, 1)) return false;
+  if (nonzero == 0) {
+    out[0] = out[1] = out[2] = 0;
+    return true;
+  }
+  uint32_t width = 0;
+  if (!r.Gamma(width, 5)) return false;
+  if (width > 32) return r.Fail(WireError::kOutOfRange);
+  return ReadValues(r, width, out);
+}
+
+// Rotation group: gamma(code). code 1: zero residual; code 2 + k (k 0..31): three values in
+// Exp-Golomb order k; code 34: escape for a new dropped-component index (2 bits), followed by
+// the group's own code (PROTOCOL.md §7.4).
+constexpr uint32_t kRotationEscape = 34;
+
+int GammaBits(uint64_t v) { return 2 * (std::bit_width(v) - 1) + 1; }
+
+// Exp-Golomb order k: gamma((z >> k) + 1), then the low k bits of z.
+bool WriteExpGolomb(BitWriter& w, uint32_t z, int k) {
+  const uint32_t high = (z >> k) + 1;  // callers ensure no overflow (see BestOrder)
+  return w.Gamma(high) && w.Bits(z & ((1u << k) - 1u), k);
+}
+
+bool ReadExpGolomb(BitReader& r, int k, uint32_t& z) {
+  uint32_t high = 0;
+  if (!r.Gamma(high, 31)) return false;
+  const uint64_t top = static_cast<uint64_t>(high - 1) << k;
+  if (top > 0xFFFFFFFFull) return r.Fail(WireError::kOutOfRange);
+  uint32_t low = 0;
+  if (!r.Bits(low, k)) return false;
+  z = static_cast<uint32_t>(top) | low;
+  return true;
+}
+
+// Order k (0..31) with the fewest bits for three values; -1 when all are zero.
+int BestOrder(const uint32_t z[3]) {
+  if ((z[0] | z[1] | z[2]) == 0) return -1;
+  int best = -1;
+  int best_bits = 0;
+  for (int k = 0; k < 32; ++k) {
+    int bits = GammaBits(static_cast<uint64_t>(k) + 2);
+    bool fits = true;
+    for (int c = 0; c < 3; ++c) {
+      const uint64_t high = (static_cast<uint64_t>(z[c]) >> k) + 1;
+      if (high > 0xFFFFFFFFull) fits = false;
+      bits += k + GammaBits(high);
+    }
+    if (fits && (best < 0 || bits < best_bits)) {
+      best = k;
+      best_bits = bits;
+    }
+  }
+  return best;
+}
+
+bool Apply(const int64_t pred[3], const int64_t res[3], int32_t limit, int32_t out[3]) {
+  for (int k = 0; k < 3; ++k) {
+    const int64_t v = pred[k] + res[k];
+    if (v < -limit || v > limit) return false;
+    out[k] = static_cast<int32_t>(v);
+  }
+  return true;
+}
+
+bool WriteFloatBits(BitWriter& w, float f) { return w.Bits(std::bit_cast<uint32_t>(f), 32); }
+
+bool ReadFloatBits(BitReader& r, float& f) {
+  uint32_t u = 0;
+  if (!r.Bits(u, 32)) return false;
+  const float v = std::bit_cast<float>(u);
+  if (!std::isfinite(v)) return r.Fail(WireError::kNotFinite);
+  f = v;
+  return true;
+}
+
+bool SameBits(float a, float b) { return std::bit_cast<uint32_t>(a) == std::bit_cast<uint32_t>(b); }
+
+// Writes header fields before the payload; returns bytes or 0 when `out` is too small.
+size_t WriteHeader(std::span<uint8_t> out, uint32_t entity_id, uint8_t flags, JointRange range,
+                   bool piece, uint32_t age_a, uint32_t gap_b, int baseline_count) {
+  uint8_t tmp[5 + 1 + 4 + 3 + 3];
+  size_t n = PutVarint(tmp, entity_id);
+  tmp[n++] = flags;
+  if (piece) {
+    tmp[n++] = static_cast<uint8_t>(range.first);
+    tmp[n++] = static_cast<uint8_t>(range.first >> 8);
+    tmp[n++] = static_cast<uint8_t>(range.count);
+    tmp[n++] = static_cast<uint8_t>(range.count >> 8);
+  }
+  if (baseline_count >= 1) n += PutVarint(tmp + n, age_a);
+  if (baseline_count >= 2) n += PutVarint(tmp + n, gap_b);
+  if (n > out.size()) return 0;
+  std::memcpy(out.data(), tmp, n);
+  return n;
+}
+
+// Moves a payload written at header + kPayloadLengthReserve down behind its real length varint.
+bool FinishBlock(std::span<uint8_t> out, size_t header, size_t payload, size_t& written) {
+  if (payload >= (1u << 21)) return false;
+  const size_t len_bytes = VarintSize(static_cast<uint32_t>(payload));
+  std::memmove(out.data() + header + len_bytes, out.data() + header + kPayloadLengthReserve,
+               payload);
+  PutVarint(out.data() + header, static_cast<uint32_t>(payload));
+  written = header + len_bytes + payload;
+  return true;
+}
+
+bool ResolveRange(const RigCodec& rig, JointRange in, JointRange& out, bool& piece) {
+  const int n = rig.num_joints();
+  if (in.count == 0) {
+    if (in.first != 0) return false;
+    out = {0, static_cast<uint16_t>(n)};
+    piece = false;
+    return true;
+  }
+  if (in.first + in.count > n) return false;
+  out = in;
+  piece = !(in.first == 0 && in.count == n);
+  return true;
+}
+
+// Largest singular value of a 3x3 matrix: sqrt of the largest eigenvalue of d^T d, from the
+// closed form for symmetric 3x3 matrices (trigonometric solution), in double precision, plus a
+// small relative margin for rounding so the result never underestimates.
+float SpectralNorm(const glm::mat3& d) {
+  const glm::dmat3 m(d);
+  const glm::dmat3 a = glm::transpose(m) * m;
+  const double p1 = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+  const double q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+  double largest = 0.0;
+  if (p1 <= 1e-300) {
+    largest = std::max({a[0][0], a[1][1], a[2][2]});
+  } else {
+    const double p2 = (a[0][0] - q) * (a[0][0] - q) + (a[1][1] - q) * (a[1][1] - q) +
+                      (a[2][2] - q) * (a[2][2] - q) + 2.0 * p1;
+    const double p = std::sqrt(p2 / 6.0);
+    const glm::dmat3 b = (a - q * glm::dmat3(1.0)) * (1.0 / p);
+    const double r = std::clamp(glm::determinant(b) / 2.0, -1.0, 1.0);
+    largest = q + 2.0 * p * std::cos(std::acos(r) / 3.0);
+  }
+  return static_cast<float>(std::sqrt(std::max(largest, 0.0)) * (1.0 + 1e-6));
+}
+
+}  // namespace
+
+void QuantizedPose::Resize(const RigCodec& rig) {
+  joints.assign(static_cast<size_t>(rig.num_joints()), QuantizedJoint{});
+  morph_weights.assign(static_cast<size_t>(rig.num_morph_weights), 0.0f);
+}
+
+WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const QuantizedPose* previous,
+                       std::span<glm::mat4> joint_mesh, QuantizedPose& out) {
+  const int n = rig.num_joints();
+  if (in.palette.size() != static_cast<size_t>(n) || joint_mesh.size() != static_cast<size_t>(n) ||
+      in.morph_weights.size() != static_cast<size_t>(rig.num_morph_weights) ||
+      out.joints.size() != static_cast<size_t>(n) ||
+      out.morph_weights.size() != static_cast<size_t>(rig.num_morph_weights) ||
+      rig.binds.size() != static_cast<size_t>(n)) {
+    return WireError::kRigMismatch;
+  }
+  if (previous != nullptr && previous->joints.size() != static_cast<size_t>(n)) previous = nullptr;
+  float model[12];
+  ToAffine(in.model, model);
+  for (float f : model) {
+    if (!std::isfinite(f)) return WireError::kNotRepresentable;
+  }
+  for (float f : in.morph_weights) {
+    if (!std::isfinite(f)) return WireError::kNotRepresentable;
+  }
+  for (int i = 0; i < n; ++i) {
+    const int j = rig.order[i];
+    const int p = rig.parents[j];
+    const glm::mat4 target = in.palette[j] * rig.binds[j];  // X_j, mesh space
+    const glm::dmat4 parent = p >= 0 ? glm::dmat4(joint_mesh[p]) : glm::dmat4(1.0);
+    const glm::dmat4 relative = glm::inverse(parent) * glm::dmat4(target);
+    const int preferred = previous != nullptr ? previous->joints[j].rotation_index : -1;
+    if (!QuantizeJoint(rig, j, relative, preferred, out.joints[j])) {
+      return WireError::kNotRepresentable;
+    }
+    // Joint error bound: |dT| + ||dA||_F * L_j bounds the error of every vertex skinned to j.
+    const float lever = rig.lever_arms.empty() ? 0.0f : rig.lever_arms[j];
+    auto rebuild = [&](const QuantizedJoint& q, glm::mat4& rebuilt) {
+      rebuilt = p >= 0 ? joint_mesh[p] * DequantizeJoint(rig, j, q) : DequantizeJoint(rig, j, q);
+      const glm::mat3 d(glm::mat3(rebuilt) - glm::mat3(target));
+      return glm::length(glm::vec3(rebuilt[3]) - glm::vec3(target[3])) + SpectralNorm(d) * lever;
+    };
+    glm::mat4 rebuilt;
+    float error = rebuild(out.joints[j], rebuilt);
+    // Rare: rounding each component to nearest can leave the joint just over its bound (the
+    // step analysis is not worst-case tight); search the neighbouring rotation lattice points.
+    if (!(error <= rig.tolerance)) {
+      const QuantizedJoint nearest = out.joints[j];
+      for (int d = 0; d < 27; ++d) {
+        QuantizedJoint candidate = nearest;
+        candidate.rotation[0] += d % 3 - 1;
+        candidate.rotation[1] += (d / 3) % 3 - 1;
+        candidate.rotation[2] += d / 9 - 1;
+        if (!InRange(candidate)) continue;
+        glm::mat4 candidate_rebuilt;
+        const float candidate_error = rebuild(candidate, candidate_rebuilt);
+        if (candidate_error < error) {
+          out.joints[j] = candidate;
+          rebuilt = candidate_rebuilt;
+          error = candidate_error;
+        }
+      }
+    }
+    // Sticky translation and scale: keep the previous tick's values while the bound still holds,
+    // so a rigid bone stays constant on the wire instead of carrying the parent's quantisation
+    // noise (closed loop) into every delta.
+    if (previous != nullptr) {
+      QuantizedJoint sticky = out.joints[j];
+      std::memcpy(sticky.translation, previous->joints[j].translation, sizeof(sticky.translation));
+      std::memcpy(sticky.scale, previous->joints[j].scale, sizeof(sticky.scale));
+      if (!(sticky == out.joints[j])) {
+        glm::mat4 sticky_rebuilt;
+        const float sticky_error = rebuild(sticky, sticky_rebuilt);
+        if (sticky_error <= rig.tolerance) {
+          out.joints[j] = sticky;
+          rebuilt = sticky_rebuilt;
+          error = sticky_error;
+        }
+      }
+    }
+    if (!(error <= rig.tolerance)) return WireError::kNotRepresentable;
+    joint_mesh[j] = rebuilt;
+  }
+  out.tick = in.tick;
+  std::memcpy(out.model, model, sizeof(model));
+  std::copy(in.morph_weights.begin(), in.morph_weights.end(), out.morph_weights.begin());
+  return WireError::kNone;
+}
+
+void ReconstructPalette(const RigCodec& rig, const QuantizedPose& pose,
+                        std::span<glm::mat4> palette, std::span<glm::mat4> joint_mesh) {
+  const int n = rig.num_joints();
+  for (int i = 0; i < n; ++i) {
+    const int j = rig.order[i];
+    const int p = rig.parents[j];
+    const glm::mat4 local = DequantizeJoint(rig, j, pose.joints[j]);
+    joint_mesh[j] = p >= 0 ? joint_mesh[p] * local : local;
+    palette[j] = joint_mesh[j] * rig.inverse_binds[j];
+  }
+}
+
+WireError WriteCompactBlock(const RigCodec& rig, uint32_t entity_id, const QuantizedPose& current,
+                            Baselines base, JointRange range_in, std::span<uint8_t> out,
+                            size_t& written) {
+  JointRange range;
+  bool piece = false;
+  if (!ResolveRange(rig, range_in, range, piece)) return WireError::kRigMismatch;
+  if (current.joints.size() != rig.parents.size()) return WireError::kRigMismatch;
+  if (base.a == nullptr) base.b = nullptr;
+  const int baseline_count = base.a == nullptr ? 0 : base.b == nullptr ? 1 : 2;
+  uint32_t age_a = 0;
+  uint32_t gap_b = 0;
+  if (base.a != nullptr) {
+    if (base.a->joints.size() != current.joints.size()) return WireError::kRigMismatch;
+    age_a = current.tick - base.a->tick;
+    if (age_a < 1 || age_a > kMaxAge) return WireError::kOutOfRange;
+  }
+  if (base.b != nullptr) {
+    if (base.b->joints.size() != current.joints.size()) return WireError::kRigMismatch;
+    gap_b = base.a->tick - base.b->tick;
+    if (gap_b < 1 || gap_b > kMaxAge) return WireError::kOutOfRange;
+  }
+  const uint8_t flags = static_cast<uint8_t>(kFlagCompact | (piece ? kFlagPiece : 0) |
+                                             (baseline_count << kBaselineShift));
+  const size_t header =
+      WriteHeader(out, entity_id, flags, range, piece, age_a, gap_b, baseline_count);
+  if (header == 0 || out.size() < header + kPayloadLengthReserve) return WireError::kBufferFull;
+  BitWriter w(out.subspan(header + kPayloadLengthReserve));
+  if (range.first == 0) {
+    const bool have_a = base.a != nullptr;
+    bool model_changed = !have_a;
+    for (int k = 0; k < 12 && !model_changed; ++k) {
+      model_changed = !SameBits(current.model[k], base.a->model[k]);
+    }
+    if (have_a) w.Bits(model_changed ? 1 : 0, 1);
+    if (model_changed) {
+      for (float f : current.model) WriteFloatBits(w, f);
+    }
+    for (size_t k = 0; k < current.morph_weights.size(); ++k) {
+      const bool changed = !have_a || !SameBits(current.morph_weights[k], base.a->morph_weights[k]);
+      if (have_a) w.Bits(changed ? 1 : 0, 1);
+      if (changed) WriteFloatBits(w, current.morph_weights[k]);
+    }
+  }
+  // One bit per block: does any joint's scale differ from its prediction?
+  bool scale_present = false;
+  for (int i = range.first; i < range.first + range.count && !scale_present; ++i) {
+    const int j = rig.order[i];
+    const JointPrediction pred = PredictJoint(rig, j, base, age_a, gap_b);
+    for (int k = 0; k < 3; ++k) scale_present |= current.joints[j].scale[k] != pred.scale[k];
+  }
+  w.Bits(scale_present ? 1 : 0, 1);
+  for (int i = range.first; i < range.first + range.count; ++i) {
+    const int j = rig.order[i];
+    const QuantizedJoint& q = current.joints[j];
+    const JointPrediction pred = PredictJoint(rig, j, base, age_a, gap_b);
+    const bool same_index = q.rotation_index == pred.rotation_index;
+    static constexpr int64_t kZero[3] = {0, 0, 0};
+    int64_t rot[3], trans[3], scale[3];
+    if (!Residuals(q.rotation, same_index ? pred.rotation : kZero, rot) ||
+        !Residuals(q.translation, pred.translation, trans) ||
+        !Residuals(q.scale, pred.scale, scale)) {
+      return WireError::kNotRepresentable;
+    }
+    const bool unchanged = same_index && rot[0] == 0 && rot[1] == 0 && rot[2] == 0 &&
+                           trans[0] == 0 && trans[1] == 0 && trans[2] == 0 && scale[0] == 0 &&
+                           scale[1] == 0 && scale[2] == 0;
+    if (!w.Bits(unchanged ? 0 : 1, 1)) break;
+    if (unchanged) continue;
+    uint32_t z[3];
+    GroupWidth(rot, z);
+    if (!same_index) {
+      w.Gamma(kRotationEscape);
+      w.Bits(q.rotation_index, 2);
+    }
+    const int order = BestOrder(z);
+    w.Gamma(static_cast<uint32_t>(order + 2));
+    for (int c = 0; c < 3 && order >= 0; ++c) WriteExpGolomb(w, z[c], order);
+    WriteGroup(w, trans);
+    if (scale_present) WriteGroup(w, scale);
+  }
+  if (w.error() != WireError::kNone) return w.error();
+  if (!FinishBlock(out, header, w.Finish(), written)) return WireError::kBufferFull;
+  return WireError::kNone;
+}
+
+int RawJointsPerBlock(const RigCodec& rig, size_t max_block_bytes, bool with_model) {
+  // Worst-case header: 5 (id) + 1 (flags) + 4 (range) + 3 (payload length).
+  const size_t fixed = 13 + (with_model ? 48 + 4 * static_cast<size_t>(rig.num_morph_weights) : 0);
+  if (max_block_bytes <= fixed) return 0;
+  return static_cast<int>(std::min<size_t>((max_block_bytes - fixed) / 48, rig.parents.size()));
+}
+
+WireError WriteRawBlock(const RigCodec& rig, uint32_t entity_id, const PoseInput& in,
+                        JointRange range_in, std::span<uint8_t> out, size_t& written) {
+  JointRange range;
+  bool piece = false;
+  if (!ResolveRange(rig, range_in, range, piece)) return WireError::kRigMismatch;
+  if (in.palette.size() != rig.parents.size() ||
+      in.morph_weights.size() != static_cast<size_t>(rig.num_morph_weights)) {
+    return WireError::kRigMismatch;
+  }
+  const uint8_t flags = piece ? kFlagPiece : 0;
+  const size_t header = WriteHeader(out, entity_id, flags, range, piece, 0, 0, 0);
+  if (header == 0 || out.size() < header + kPayloadLengthReserve) return WireError::kBufferFull;
+  ByteWriter w(out.subspan(header + kPayloadLengthReserve));
+  float m[12];
+  if (range.first == 0) {
+    ToAffine(in.model, m);
+    for (float& f : m) w.Float(f);
+    for (float f : in.morph_weights) w.Float(f);
+  }
+  for (int j = range.first; j < range.first + range.count; ++j) {
+    ToAffine(in.palette[j], m);
+    for (float& f : m) w.Float(f);
+  }
+  if (w.error() == WireError::kNotFinite) return WireError::kNotRepresentable;
+  if (w.error() != WireError::kNone) return w.error();
+  if (!FinishBlock(out, header, w.size(), written)) return WireError::kBufferFull;
+  return WireError::kNone;
+}
+
+bool ReadBlockHeader(ByteReader& r, BlockHeader& h) {
+  BlockHeader t;
+  uint8_t flags = 0;
+  if (!r.Varint(t.entity_id, 0xFFFFFFFFu) || !r.Uint<uint8_t>(flags, 0, 0xFF)) return false;
+  if ((flags & kFlagReserved) != 0) return r.Fail(WireError::kOutOfRange);
+  t.encoding = (flags & kFlagCompact) != 0 ? Encoding::kCompact : Encoding::kRaw;
+  t.piece = (flags & kFlagPiece) != 0;
+  t.baseline_count = static_cast<uint8_t>((flags >> kBaselineShift) & 3);
+  if (t.baseline_count == 3) return r.Fail(WireError::kOutOfRange);
+  if (t.encoding == Encoding::kRaw && t.baseline_count != 0) {
+    return r.Fail(WireError::kOutOfRange);
+  }
+  if (t.piece) {
+    if (!r.Uint<uint16_t>(t.range.first, 0, kMaxJoints - 1) ||
+        !r.Uint<uint16_t>(t.range.count, 1, kMaxJoints)) {
+      return false;
+    }
+  }
+  if (t.baseline_count >= 1 && !r.Varint(t.age_a, kMaxAge)) return false;
+  if (t.baseline_count >= 2 && !r.Varint(t.gap_b, kMaxAge)) return false;
+  if ((t.baseline_count >= 1 && t.age_a == 0) || (t.baseline_count >= 2 && t.gap_b == 0)) {
+    return r.Fail(WireError::kOutOfRange);
+  }
+  uint32_t length = 0;
+  if (!r.Varint(length, kMaxPayloadBytes) || !r.View(t.payload, length)) return false;
+  h = t;
+  return true;
+}
+
+namespace {
+
+// The block's joint range resolved against the rig; false when it does not fit.
+bool BlockRange(const RigCodec& rig, const BlockHeader& h, JointRange& range) {
+  const int n = rig.num_joints();
+  if (!h.piece) {
+    range = {0, static_cast<uint16_t>(n)};
+    return true;
+  }
+  if (h.range.first + h.range.count > n || (h.range.first == 0 && h.range.count == n)) {
+    return false;
+  }
+  range = h.range;
+  return true;
+}
+
+}  // namespace
+
+WireError DecodeCompactBlock(const RigCodec& rig, const BlockHeader& h, uint32_t frame_tick,
+                             Baselines base, QuantizedPose& out) {
+  JointRange range;
+  if (h.encoding != Encoding::kCompact || !BlockRange(rig, h, range)) {
+    return WireError::kRigMismatch;
+  }
+  const size_t n = rig.parents.size();
+  if (out.joints.size() != n ||
+      out.morph_weights.size() != static_cast<size_t>(rig.num_morph_weights)) {
+    return WireError::kRigMismatch;
+  }
+  if (h.baseline_count >= 1) {
+    if (base.a == nullptr || base.a->tick != frame_tick - h.age_a || base.a->joints.size() != n) {
+      return WireError::kMissingBaseline;
+    }
+  } else {
+    base.a = nullptr;
+  }
+  if (h.baseline_count >= 2) {
+    if (base.b == nullptr || base.b->tick != frame_tick - h.age_a - h.gap_b ||
+        base.b->joints.size() != n) {
+      return WireError::kMissingBaseline;
+    }
+  } else {
+    base.b = nullptr;
+  }
+  BitReader r(h.payload);
+  if (range.first == 0) {
+    uint32_t changed = 1;
+    if (base.a != nullptr && !r.Bits(changed, 1)) return r.error();
+    for (int k = 0; k < 12; ++k) {
+      if (changed != 0) {
+        if (!ReadFloatBits(r, out.model[k])) return r.error();
+      } else {
+        out.model[k] = base.a->model[k];
+      }
+    }
+    for (size_t k = 0; k < out.morph_weights.size(); ++k) {
+      uint32_t c = 1;
+      if (base.a != nullptr && !r.Bits(c, 1)) return r.error();
+      if (c != 0) {
+        if (!ReadFloatBits(r, out.morph_weights[k])) return r.error();
+      } else {
+        out.morph_weights[k] = base.a->morph_weights[k];
+      }
+    }
+  }
+  uint32_t scale_present = 0;
+  if (!r.Bits(scale_present, 1)) return r.error();
+  for (int i = range.first; i < range.first + range.count; ++i) {
+    const int j = rig.order[i];
+    const JointPrediction pred = PredictJoint(rig, j, base, h.age_a, h.gap_b);
+    QuantizedJoint& q = out.joints[j];
+    uint32_t changed = 0;
+    if (!r.Bits(changed, 1)) return r.error();
+    int64_t rot[3] = {0, 0, 0}, trans[3] = {0, 0, 0}, scale[3] = {0, 0, 0};
+    bool same_index = true;
+    q.rotation_index = pred.rotation_index;
+    if (changed != 0) {
+      uint32_t code = 0;
+      if (!r.Gamma(code, 5)) return r.error();
+      if (code == kRotationEscape) {
+        uint32_t index = 0;
+        if (!r.Bits(index, 2)) return r.error();
+        // A new index equal to the prediction's must have been coded without the escape.
+        if (index == pred.rotation_index) return WireError::kOutOfRange;
+        q.rotation_index = static_cast<uint8_t>(index);
+        same_index = false;
+        if (!r.Gamma(code, 5)) return r.error();
+      }
+      if (code > 33) return WireError::kOutOfRange;
+      for (int c = 0; c < 3 && code > 1; ++c) {
+        uint32_t z = 0;
+        if (!ReadExpGolomb(r, static_cast<int>(code) - 2, z)) return r.error();
+        rot[c] = UnZigZag(z);
+      }
+      if (!ReadGroup(r, trans)) return r.error();
+      if (scale_present != 0 && !ReadGroup(r, scale)) return r.error();
+      if (same_index && rot[0] == 0 && rot[1] == 0 && rot[2] == 0 && trans[0] == 0 &&
+          trans[1] == 0 && trans[2] == 0 && scale[0] == 0 && scale[1] == 0 && scale[2] == 0) {
+        return WireError::kOutOfRange;  // an unchanged joint has exactly one encoding
+      }
+    }
+    static constexpr int64_t kZero[3] = {0, 0, 0};
+    if (!Apply(same_index ? pred.rotation : kZero, rot, kMaxRotationInt, q.rotation) ||
+        !Apply(pred.translation, trans, kMaxLinearInt, q.translation) ||
+        !Apply(pred.scale, scale, kMaxLinearInt, q.scale)) {
+      return WireError::kOutOfRange;
+    }
+  }
+  if (!r.FinishExact()) return r.error();
+  out.tick = frame_tick;
+  return WireError::kNone;
+}
+
+WireError DecodeRawBlock(const RigCodec& rig, const BlockHeader& h, std::span<glm::mat4> palette,
+                         glm::mat4& model, std::span<float> morph_weights) {
+  JointRange range;
+  if (h.encoding != Encoding::kRaw || !BlockRange(rig, h, range)) return WireError::kRigMismatch;
+  if (palette.size() != rig.parents.size() ||
+      morph_weights.size() != static_cast<size_t>(rig.num_morph_weights)) {
+    return WireError::kRigMismatch;
+  }
+  const size_t expected = (range.first == 0 ? 48 + 4 * morph_weights.size() : 0) +
+                          48 * static_cast<size_t>(range.count);
+  if (h.payload.size() < expected) return WireError::kTruncated;
+  if (h.payload.size() > expected) return WireError::kTrailingBytes;
+  // Validate every float before writing anything.
+  for (size_t off = 0; off < expected; off += 4) {
+    uint32_t u;
+    std::memcpy(&u, h.payload.data() + off, 4);
+    if (!std::isfinite(std::bit_cast<float>(u))) return WireError::kNotFinite;
+  }
+  ByteReader r(h.payload);
+  float m[12];
+  if (range.first == 0) {
+    for (float& f : m) r.Float(f);
+    model = FromAffine(m);
+    for (float& f : morph_weights) r.Float(f);
+  }
+  for (int j = range.first; j < range.first + range.count; ++j) {
+    for (float& f : m) r.Float(f);
+    palette[j] = FromAffine(m);
+  }
+  return r.error();
+}
+
+PoseHistory::PoseHistory(const RigCodec& rig, int capacity)
+    : slots_(static_cast<size_t>(std::max(capacity, 1))),
+      used_(static_cast<size_t>(std::max(capacity, 1)), 0) {
+  for (QuantizedPose& p : slots_) p.Resize(rig);
+}
+
+const QuantizedPose* PoseHistory::Find(uint32_t tick) const {
+  for (size_t i = 0; i < slots_.size(); ++i) {
+    if (used_[i] != 0 && slots_[i].tick == tick) return &slots_[i];
+  }
+  return nullptr;
+}
+
+QuantizedPose* PoseHistory::Insert(uint32_t tick) {
+  size_t oldest = slots_.size();
+  for (size_t i = 0; i < slots_.size(); ++i) {
+    if (used_[i] != 0 && slots_[i].tick == tick) return &slots_[i];
+  }
+  for (size_t i = 0; i < slots_.size(); ++i) {
+    if (used_[i] == 0) {
+      used_[i] = 1;
+      slots_[i].tick = tick;
+      return &slots_[i];
+    }
+    // Wrap-safe "older": tick distance as a signed 32-bit difference.
+    if (oldest == slots_.size() ||
+        static_cast<int32_t>(slots_[i].tick - slots_[oldest].tick) < 0) {
+      oldest = i;
+    }
+  }
+  if (static_cast<int32_t>(tick - slots_[oldest].tick) < 0) return nullptr;
+  slots_[oldest].tick = tick;
+  return &slots_[oldest];
+}
+
+void BaselineTracker::OnSent(uint32_t tick, bool usable) {
+  ticks_[head_] = tick;
+  acked_[head_] = false;
+  usable_[head_] = usable;
+  head_ = (head_ + 1) % kWindow;
+  count_ = std::min(count_ + 1, kWindow);
+}
+
+bool BaselineTracker::OnAck(uint32_t tick) {
+  for (int i = 0; i < count_; ++i) {
+    const int slot = (head_ - 1 - i + kWindow) % kWindow;
+    if (ticks_[slot] == tick) {
+      acked_[slot] = true;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool BaselineTracker::Newest(uint32_t& a, bool& has_b, uint32_t& b) const {
+  bool has_a = false;
+  has_b = false;
+  for (int i = 0; i < count_; ++i) {
+    const int slot = (head_ - 1 - i + kWindow) % kWindow;
+    if (!acked_[slot] || !usable_[slot]) continue;
+    if (!has_a) {
+      a = ticks_[slot];
+      has_a = true;
+    } else {
+      b = ticks_[slot];
+      has_b = true;
+      break;
+    }
+  }
+  return has_a;
+}
+
+void BaselineTracker::Reset() {
+  count_ = 0;
+  head_ = 0;
+}
+
+}  // namespace posecast::protocol

@@ -1,0 +1,130 @@
+// The compact encoding on real rigs: whole clips of every shared skinned asset and of the
+// default character, streamed at 60 Hz with a few ticks of ack delay, with loss and with
+// reordering. Asserts the error bound (max skinned-vertex error <= 1e-4 * H, world space) on
+// every decoded frame and <= 4 bytes per joint per tick on CesiumMan, Fox and the default
+// character in steady streaming.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "anim/default_rig/default_character.h"
+#include "tests/protocol/asset_rig.h"
+#include "tests/protocol/stream_sim.h"
+#include "tests/test_support.h"
+
+namespace posecast::protocol {
+namespace {
+
+using testing::AssetRig;
+using testing::SimulateStream;
+using testing::StreamConfig;
+using testing::StreamStats;
+
+struct ClipResult {
+  StreamStats total;
+  double max_error = 0.0;
+  int frames = 0;
+};
+
+// Streams every clip of the rig (each whole, at 60 Hz, at least one second) and sums the stats.
+ClipResult StreamAllClips(AssetRig& rig, const StreamConfig& base, const char* label) {
+  ClipResult result;
+  for (int c = 0; c < static_cast<int>(rig.clips().size()); ++c) {
+    if (rig.clips()[c].tracks.empty()) continue;
+    StreamConfig cfg = base;
+    cfg.ticks = std::max(600, static_cast<int>(rig.clips()[c].duration() * 60.0f) + 1);
+    cfg.seed = base.seed + static_cast<uint32_t>(c);
+    auto pose = [&](uint32_t tick, std::vector<glm::mat4>& palette, std::vector<float>& morphs) {
+      const double t = (tick - cfg.first_tick) / 60.0;
+      rig.Palette(c, std::fmod(t, std::max(1e-3, static_cast<double>(rig.clips()[c].duration()))),
+                  palette);
+      rig.MorphWeights(morphs);
+    };
+    auto skin = [&](const std::vector<glm::mat4>& palette, std::vector<glm::vec3>& out) {
+      rig.Skin(palette, out);
+    };
+    const StreamStats s = SimulateStream(rig.codec(), pose, skin, cfg);
+    std::printf("%s clip %d '%s': %d frames, %.3f B/joint/tick, max error %.3g (1e-4*H = %.3g)"
+                ", keyframes %d, raw fallbacks %d, missing baseline %d\n",
+                label, c, rig.clips()[c].name.c_str(), s.frames_received,
+                s.bytes_per_joint_per_tick(rig.num_joints()), s.max_vertex_error,
+                1e-4 * rig.size_h(), s.keyframes_sent, s.raw_fallbacks,
+                s.frames_missing_baseline);
+    result.total.bytes_received += s.bytes_received;
+    result.total.frames_received += s.frames_received;
+    result.total.frames_decoded += s.frames_decoded;
+    result.total.frames_sent += s.frames_sent;
+    result.total.raw_fallbacks += s.raw_fallbacks;
+    result.total.other_errors += s.other_errors;
+    result.total.frames_missing_baseline += s.frames_missing_baseline;
+    result.max_error = std::max(result.max_error, s.max_vertex_error);
+  }
+  return result;
+}
+
+struct AssetCase {
+  const char* name;
+  const char* file;  // under shared/assets, or nullptr for the default character
+  bool budget;       // assert <= 4 B/joint/tick
+};
+
+class AssetCodec : public ::testing::TestWithParam<AssetCase> {
+ protected:
+  bool Load(AssetRig& rig) {
+    std::string error;
+    const AssetCase& c = GetParam();
+    const bool ok = c.file == nullptr
+                        ? rig.LoadMemory(default_rig::DefaultCharacterGlb(), "default", &error)
+                        : rig.LoadFile(posecast::testing::SharedDir() / "assets" / c.file, &error);
+    EXPECT_TRUE(ok) << error;
+    return ok;
+  }
+};
+
+TEST_P(AssetCodec, SteadyStreamingWithinBoundAndBudget) {
+  if (GetParam().file != nullptr) {
+    POSECAST_REQUIRE_SHARED("assets");
+  }
+  AssetRig rig;
+  if (!Load(rig)) return;
+  StreamConfig cfg;  // 60 Hz, ack arrives 3 ticks after the frame was sent
+  const ClipResult r = StreamAllClips(rig, cfg, GetParam().name);
+  const double bpjt = r.total.bytes_per_joint_per_tick(rig.num_joints());
+  std::printf("%s: %d joints, H %.4g, all clips %.3f B/joint/tick, max error %.3g = %.3f of bound\n",
+              GetParam().name, rig.num_joints(), rig.size_h(), bpjt, r.max_error,
+              r.max_error / (1e-4 * rig.size_h()));
+  EXPECT_EQ(r.total.frames_decoded, r.total.frames_sent);
+  EXPECT_EQ(r.total.other_errors, 0);
+  EXPECT_LE(r.max_error, 1e-4 * rig.size_h());
+  if (GetParam().budget) {
+    EXPECT_LE(bpjt, 4.0);
+  }
+}
+
+TEST_P(AssetCodec, LossAndReorderingStayWithinBound) {
+  if (GetParam().file != nullptr) {
+    POSECAST_REQUIRE_SHARED("assets");
+  }
+  AssetRig rig;
+  if (!Load(rig)) return;
+  StreamConfig cfg;
+  cfg.loss = 0.1;
+  cfg.reorder_jitter = 3;
+  cfg.uplink_ticks = 3;
+  const ClipResult r = StreamAllClips(rig, cfg, GetParam().name);
+  EXPECT_GT(r.total.frames_decoded, r.total.frames_sent / 2);
+  EXPECT_EQ(r.total.other_errors, 0);
+  EXPECT_LE(r.max_error, 1e-4 * rig.size_h());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Assets, AssetCodec,
+    ::testing::Values(AssetCase{"CesiumMan", "cesium_man.gltf", true},
+                      AssetCase{"Fox", "Fox.glb", true},
+                      AssetCase{"RiggedSimple", "rigged_simple.gltf", false},
+                      AssetCase{"SimpleSkin", "SimpleSkin.gltf", false},
+                      AssetCase{"Default", nullptr, true}),
+    [](const ::testing::TestParamInfo<AssetCase>& info) { return info.param.name; });
+
+}  // namespace
+}  // namespace posecast::protocol

@@ -1,0 +1,266 @@
+// Palette codecs on a synthetic rig: raw is exact; compact round-trips its integers exactly,
+// stays within its bound under steady streaming, loss and reordering, decodes only against the
+// baselines a block names, and splits into pieces that decode independently.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "protocol/frame.h"
+#include "tests/protocol/stream_sim.h"
+#include "tests/protocol/synthetic_rig.h"
+
+namespace posecast::protocol {
+namespace {
+
+using testing::MakeSyntheticRig;
+using testing::SimulateStream;
+using testing::StreamConfig;
+using testing::SyntheticRig;
+
+struct Fixture {
+  SyntheticRig rig = MakeSyntheticRig();
+  testing::PoseFunction pose = [this](uint32_t tick, std::vector<glm::mat4>& palette,
+                                      std::vector<float>&) { rig.Palette(tick / 60.0, palette); };
+  testing::SkinFunction skin = [this](const std::vector<glm::mat4>& palette,
+                                      std::vector<glm::vec3>& out) { rig.Skin(palette, out); };
+
+  QuantizedPose Quantize(uint32_t tick, const QuantizedPose* previous = nullptr) {
+    std::vector<glm::mat4> palette, scratch(rig.num_joints());
+    rig.Palette(tick / 60.0, palette);
+    QuantizedPose q;
+    q.Resize(rig.codec);
+    PoseInput in;
+    in.tick = tick;
+    in.palette = palette;
+    EXPECT_EQ(QuantizePose(rig.codec, in, previous, scratch, q), WireError::kNone);
+    return q;
+  }
+};
+
+bool SameJoints(const QuantizedPose& a, const QuantizedPose& b) {
+  if (a.joints.size() != b.joints.size()) return false;
+  for (size_t j = 0; j < a.joints.size(); ++j) {
+    if (!(a.joints[j] == b.joints[j])) return false;
+  }
+  return true;
+}
+
+TEST(RigCodec, BuildsFinalizedTable) {
+  Fixture f;
+  const RigCodec& c = f.rig.codec;
+  ASSERT_EQ(c.num_joints(), f.rig.num_joints());
+  EXPECT_EQ(RigCodec(c).Finalize(), WireError::kNone);
+  for (int j = 0; j < c.num_joints(); ++j) {
+    EXPECT_GT(c.rotation_steps[j], 0.0f);
+    EXPECT_GT(c.lever_arms[j], 0.0f);  // every joint has vertices here
+  }
+  EXPECT_NEAR(c.tolerance, 0.95f * 1e-4f * f.rig.size_h, 1e-9f);
+}
+
+TEST(CompactStream, SteadyStreamingWithinBound) {
+  Fixture f;
+  StreamConfig cfg;
+  const auto stats = SimulateStream(f.rig.codec, f.pose, f.skin, cfg);
+  std::printf("synthetic compact: %.3f B/joint/tick, max error %.3g (bound %.3g)\n",
+              stats.bytes_per_joint_per_tick(f.rig.num_joints()), stats.max_vertex_error,
+              1e-4 * f.rig.size_h);
+  EXPECT_EQ(stats.frames_decoded, cfg.ticks);
+  EXPECT_EQ(stats.raw_fallbacks, 0);
+  EXPECT_EQ(stats.other_errors, 0);
+  EXPECT_EQ(stats.keyframes_sent, cfg.downlink_ticks + cfg.uplink_ticks);
+  EXPECT_LE(stats.max_vertex_error, 1e-4 * f.rig.size_h);
+  EXPECT_LT(stats.bytes_per_joint_per_tick(f.rig.num_joints()), 48.0);
+}
+
+TEST(CompactStream, LossAndReorderingDecodeOnlyAgainstHeldBaselines) {
+  Fixture f;
+  StreamConfig cfg;
+  cfg.loss = 0.2;
+  cfg.reorder_jitter = 4;
+  const auto stats = SimulateStream(f.rig.codec, f.pose, f.skin, cfg);
+  EXPECT_GT(stats.frames_decoded, cfg.ticks / 2);
+  EXPECT_EQ(stats.other_errors, 0);
+  EXPECT_LE(stats.max_vertex_error, 1e-4 * f.rig.size_h);
+}
+
+TEST(RawStream, Exact) {
+  Fixture f;
+  StreamConfig cfg;
+  cfg.encoding = Encoding::kRaw;
+  cfg.ticks = 60;
+  const auto stats = SimulateStream(f.rig.codec, f.pose, f.skin, cfg);
+  EXPECT_EQ(stats.frames_decoded, cfg.ticks);
+  EXPECT_EQ(stats.max_vertex_error, 0.0);
+}
+
+TEST(CompactBlock, RoundTripsIntegersExactly) {
+  Fixture f;
+  const QuantizedPose b = f.Quantize(100);
+  const QuantizedPose a = f.Quantize(103, &b);
+  const QuantizedPose cur = f.Quantize(106, &a);
+  std::vector<uint8_t> buf(8192);
+  for (int mode = 0; mode < 3; ++mode) {
+    Baselines base;
+    if (mode >= 1) base.a = &a;
+    if (mode >= 2) base.b = &b;
+    size_t written = 0;
+    ASSERT_EQ(WriteCompactBlock(f.rig.codec, 42, cur, base, {}, buf, written), WireError::kNone);
+    ByteReader r(std::span<const uint8_t>(buf.data(), written));
+    BlockHeader h;
+    ASSERT_TRUE(ReadBlockHeader(r, h));
+    EXPECT_EQ(r.remaining(), 0u);
+    EXPECT_EQ(h.entity_id, 42u);
+    EXPECT_EQ(h.baseline_count, mode);
+    QuantizedPose out;
+    out.Resize(f.rig.codec);
+    ASSERT_EQ(DecodeCompactBlock(f.rig.codec, h, 106, base, out), WireError::kNone);
+    EXPECT_TRUE(SameJoints(out, cur)) << "mode " << mode;
+    EXPECT_EQ(out.tick, 106u);
+  }
+}
+
+TEST(CompactBlock, DeltaNeedsTheNamedBaselines) {
+  Fixture f;
+  const QuantizedPose a = f.Quantize(100);
+  const QuantizedPose cur = f.Quantize(102, &a);
+  std::vector<uint8_t> buf(8192);
+  size_t written = 0;
+  ASSERT_EQ(WriteCompactBlock(f.rig.codec, 1, cur, {&a, nullptr}, {}, buf, written),
+            WireError::kNone);
+  ByteReader r(std::span<const uint8_t>(buf.data(), written));
+  BlockHeader h;
+  ASSERT_TRUE(ReadBlockHeader(r, h));
+  QuantizedPose out;
+  out.Resize(f.rig.codec);
+  EXPECT_EQ(DecodeCompactBlock(f.rig.codec, h, 102, {}, out), WireError::kMissingBaseline);
+  const QuantizedPose other = f.Quantize(101);  // a pose, but not the tick the block names
+  EXPECT_EQ(DecodeCompactBlock(f.rig.codec, h, 102, {&other, nullptr}, out),
+            WireError::kMissingBaseline);
+  EXPECT_EQ(DecodeCompactBlock(f.rig.codec, h, 102, {&a, nullptr}, out), WireError::kNone);
+}
+
+TEST(CompactBlock, PiecesDecodeIndependentlyAndFitDatagrams) {
+  Fixture f;
+  const QuantizedPose cur = f.Quantize(50);
+  const int n = f.rig.num_joints();
+  const uint16_t half = static_cast<uint16_t>(n / 2);
+  std::vector<uint8_t> p1(2048), p2(2048);
+  size_t w1 = 0, w2 = 0;
+  ASSERT_EQ(WriteCompactBlock(f.rig.codec, 3, cur, {}, {0, half}, p1, w1), WireError::kNone);
+  ASSERT_EQ(WriteCompactBlock(f.rig.codec, 3, cur, {}, {half, static_cast<uint16_t>(n - half)},
+                              p2, w2),
+            WireError::kNone);
+  QuantizedPose out;
+  out.Resize(f.rig.codec);
+  // Second piece first: each decodes on its own into the same staging pose.
+  for (auto [buf, size] : {std::pair{&p2, w2}, std::pair{&p1, w1}}) {
+    ByteReader r(std::span<const uint8_t>(buf->data(), size));
+    BlockHeader h;
+    ASSERT_TRUE(ReadBlockHeader(r, h));
+    EXPECT_TRUE(h.piece);
+    ASSERT_EQ(DecodeCompactBlock(f.rig.codec, h, 50, {}, out), WireError::kNone);
+  }
+  EXPECT_TRUE(SameJoints(out, cur));
+  // A buffer too small for the whole block reports kBufferFull so the caller can split.
+  std::vector<uint8_t> tiny(w1 / 2);
+  size_t written = 0;
+  EXPECT_EQ(WriteCompactBlock(f.rig.codec, 3, cur, {}, {}, tiny, written), WireError::kBufferFull);
+}
+
+TEST(RawBlock, PiecesFit1200ByteDatagrams) {
+  Fixture f;
+  std::vector<glm::mat4> palette;
+  f.rig.Palette(0.3, palette);
+  PoseInput in;
+  in.palette = palette;
+  const int per_first = RawJointsPerBlock(f.rig.codec, 1200 - 16, true);
+  const int per_other = RawJointsPerBlock(f.rig.codec, 1200 - 16, false);
+  ASSERT_GT(per_first, 0);
+  std::vector<uint8_t> buf(1200 - 16);
+  std::vector<glm::mat4> decoded(palette.size());
+  glm::mat4 model(0.0f);
+  std::vector<float> morphs;
+  int first = 0;
+  while (first < f.rig.num_joints()) {
+    const int count = std::min(first == 0 ? per_first : per_other, f.rig.num_joints() - first);
+    size_t written = 0;
+    ASSERT_EQ(WriteRawBlock(f.rig.codec, 9, in,
+                            {static_cast<uint16_t>(first), static_cast<uint16_t>(count)}, buf,
+                            written),
+              WireError::kNone);
+    EXPECT_LE(written, buf.size());
+    ByteReader r(std::span<const uint8_t>(buf.data(), written));
+    BlockHeader h;
+    ASSERT_TRUE(ReadBlockHeader(r, h));
+    ASSERT_EQ(DecodeRawBlock(f.rig.codec, h, decoded, model, morphs), WireError::kNone);
+    first += count;
+  }
+  for (size_t j = 0; j < palette.size(); ++j) EXPECT_EQ(decoded[j], palette[j]);
+  EXPECT_EQ(model, glm::mat4(1.0f));
+}
+
+TEST(CompactBlock, EveryTruncatedPrefixFailsCleanly) {
+  Fixture f;
+  const QuantizedPose a = f.Quantize(10);
+  const QuantizedPose cur = f.Quantize(13, &a);
+  std::vector<uint8_t> buf(8192);
+  size_t written = 0;
+  ASSERT_EQ(WriteCompactBlock(f.rig.codec, 5, cur, {&a, nullptr}, {}, buf, written),
+            WireError::kNone);
+  QuantizedPose out;
+  out.Resize(f.rig.codec);
+  for (size_t len = 0; len < written; ++len) {
+    std::vector<uint8_t> prefix(buf.begin(), buf.begin() + static_cast<long>(len));
+    ByteReader r(prefix);
+    BlockHeader h;
+    EXPECT_FALSE(ReadBlockHeader(r, h)) << len;
+    EXPECT_EQ(r.error(), WireError::kTruncated) << len;
+  }
+}
+
+TEST(BaselineTracker, NewestUsableAcknowledgedWithinWindow) {
+  BaselineTracker t;
+  uint32_t a = 0, b = 0;
+  bool has_b = false;
+  EXPECT_FALSE(t.Newest(a, has_b, b));
+  for (uint32_t tick = 1; tick <= 40; ++tick) t.OnSent(tick, tick != 39);
+  EXPECT_FALSE(t.OnAck(5));  // sent, but no longer among the last 32
+  EXPECT_TRUE(t.OnAck(30));
+  EXPECT_TRUE(t.OnAck(38));
+  EXPECT_TRUE(t.OnAck(39));  // acknowledged raw fallback: not usable as a baseline
+  ASSERT_TRUE(t.Newest(a, has_b, b));
+  EXPECT_EQ(a, 38u);
+  ASSERT_TRUE(has_b);
+  EXPECT_EQ(b, 30u);
+}
+
+TEST(PoseHistory, EvictsOldestAndRefusesStale) {
+  Fixture f;
+  PoseHistory h(f.rig.codec, 3);
+  for (uint32_t tick : {10u, 11u, 12u}) ASSERT_NE(h.Insert(tick), nullptr);
+  EXPECT_EQ(h.Insert(9), nullptr);  // older than everything held
+  ASSERT_NE(h.Insert(13), nullptr);
+  EXPECT_EQ(h.Find(10), nullptr);
+  EXPECT_NE(h.Find(11), nullptr);
+  EXPECT_NE(h.Find(13), nullptr);
+}
+
+TEST(QuantizePose, RejectsNonFiniteAndShear) {
+  Fixture f;
+  std::vector<glm::mat4> palette, scratch(f.rig.num_joints());
+  f.rig.Palette(0.0, palette);
+  QuantizedPose q;
+  q.Resize(f.rig.codec);
+  PoseInput in;
+  in.palette = palette;
+  palette[3][0][0] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(QuantizePose(f.rig.codec, in, nullptr, scratch, q), WireError::kNotRepresentable);
+  f.rig.Palette(0.0, palette);
+  glm::mat4 shear(1.0f);
+  shear[1][0] = 0.5f;  // x += 0.5 y: not T*R*S
+  palette[5] = palette[5] * f.rig.codec.inverse_binds[5] * shear * f.rig.codec.binds[5];
+  EXPECT_EQ(QuantizePose(f.rig.codec, in, nullptr, scratch, q), WireError::kNotRepresentable);
+}
+
+}  // namespace
+}  // namespace posecast::protocol

@@ -377,8 +377,15 @@ bool LoadDocument(std::span<const uint8_t> bytes, const std::filesystem::path& b
     } where;
     Json::sax_parse(c.json.begin(), c.json.end(), &where, nlohmann::detail::input_format_t::json,
                     /*strict=*/true);
-    *error = "malformed JSON at byte " + std::to_string(where.position) + ": " +
-             FirstLine(where.message);
+    // nlohmann's text reads "[json.exception.parse_error.101] parse error at line 1, column
+    // 9: syntax error ..."; keep the part after the location.
+    std::string detail = where.message;
+    if (const size_t column = detail.find("column "); column != std::string::npos) {
+      if (const size_t colon = detail.find(": ", column); colon != std::string::npos) {
+        detail = detail.substr(colon + 2);
+      }
+    }
+    *error = "malformed JSON at byte " + std::to_string(where.position) + ": " + FirstLine(detail);
     return false;
   }
   const Json& root = doc->root;

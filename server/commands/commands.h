@@ -17,6 +17,8 @@ struct Command {
 
 // The table lives in posecast_main.cc; each entry's function lives in commands/<name>.cc.
 
+int RunHid(Args args);  // commands/hid.cc
+
 // export_default.cc: `posecast export-default OUT.glb`.
 int RunExportDefault(Args args);
 // Writes the default character's GLB to `path` (via a temporary file); false with a message on

@@ -1,0 +1,15 @@
+posecast_add_test(input_hid_test
+  SOURCES descriptor_test.cc decoder_test.cc recordings_test.cc
+  LIBS posecast::input)
+posecast_add_test(input_protocol_test
+  SOURCES protocol_test.cc
+  LIBS posecast::input)
+posecast_add_test(input_hub_test
+  SOURCES hub_test.cc pad_mapping_test.cc
+  LIBS posecast::input)
+posecast_add_test(input_replay_cli_test
+  SOURCES replay_cli_test.cc
+  LIBS posecast::input nlohmann_json::nlohmann_json)
+if(TARGET posecast)
+  add_dependencies(input_replay_cli_test posecast)
+endif()

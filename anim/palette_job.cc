@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "anim/affine.h"
+
 namespace posecast::anim {
 namespace {
 
@@ -57,12 +59,13 @@ bool PaletteJob::Run() const {
       mesh_slot == kNoParent || IsIdentity(models[static_cast<size_t>(mesh_slot)]);
   if (mesh_at_origin) {
     for (size_t j = 0; j < joints; ++j) {
-      palette[j] = models[static_cast<size_t>(joint_slots[j])] * inverse_binds[j];
+      palette[j] = Multiply(models[static_cast<size_t>(joint_slots[j])], inverse_binds[j]);
     }
   } else {
     const glm::mat4 mesh_inverse = Inverse(models[static_cast<size_t>(mesh_slot)]);
     for (size_t j = 0; j < joints; ++j) {
-      palette[j] = mesh_inverse * models[static_cast<size_t>(joint_slots[j])] * inverse_binds[j];
+      palette[j] = Multiply(Multiply(mesh_inverse, models[static_cast<size_t>(joint_slots[j])]),
+                            inverse_binds[j]);
     }
   }
   if (!normals.empty()) {

@@ -70,17 +70,16 @@ inline T AcosPolynomial(T x) {
                                   x * (c(0.0066700901f) + x * c(-0.0012624911f)))))));
 }
 
-// sin(x) for x in [-π/2, π/2]: Taylor series to x^13 (truncation error below 7e-10).
+// sin(x) for x in [-π/2, π/2]: Taylor series to x^11 (truncation error below 6e-8, half a
+// float ulp at 1).
 template <class T>
 inline T SinHalfPi(T x) {
   const auto c = [](float k) { return Constant<T>(k); };
   const T x2 = x * x;
-  return x * (c(1.0f) +
-              x2 * (c(-1.0f / 6.0f) +
-                    x2 * (c(1.0f / 120.0f) +
-                          x2 * (c(-1.0f / 5040.0f) + x2 * (c(1.0f / 362880.0f) +
-                                                           x2 * (c(-1.0f / 39916800.0f) +
-                                                                 x2 * c(1.0f / 6227020800.0f)))))));
+  return x * (c(1.0f) + x2 * (c(-1.0f / 6.0f) +
+                              x2 * (c(1.0f / 120.0f) + x2 * (c(-1.0f / 5040.0f) +
+                                                             x2 * (c(1.0f / 362880.0f) +
+                                                                   x2 * c(-1.0f / 39916800.0f))))));
 }
 
 // Below this cos θ the angle is large enough for the sine ratio (θ > ~1e-3 rad).
@@ -88,8 +87,9 @@ inline constexpr float kNearlyEqualCos = 0.9999995f;
 
 // One slerp (or one per lane), branch-free: every lane evaluates the trigonometric path on a
 // finite argument, and nearly equal lanes then select normalised-lerp weights instead.
+// Returns the nearly-equal mask: only those lanes need NormalizeLanes.
 template <class T>
-inline void SlerpLane(const T a[4], const T b[4], T u, T out[4]) {
+inline auto SlerpLaneUnnormalized(const T a[4], const T b[4], T u, T out[4]) {
   const T one = Constant<T>(1.0f);
   const T cos_ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
   const T sign = Select(cos_ab < Constant<T>(0.0f), Constant<T>(-1.0f), one);
@@ -103,12 +103,33 @@ inline void SlerpLane(const T a[4], const T b[4], T u, T out[4]) {
   const T wb_trig = SinHalfPi(u * theta) * inv_sin_theta;
   const T wa = Select(nearly_equal, one - u, wa_trig);
   const T wb = Select(nearly_equal, u, wb_trig) * sign;
-  T r[4];
-  for (int c = 0; c < 4; ++c) r[c] = wa * a[c] + wb * b[c];
-  const T inv_length = one / Sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]);
-  const T scale = Select(nearly_equal, inv_length, one);
-  for (int c = 0; c < 4; ++c) out[c] = r[c] * scale;
+  for (int c = 0; c < 4; ++c) out[c] = wa * a[c] + wb * b[c];
+  return nearly_equal;
 }
+
+// Normalises the lanes selected by `mask` (the lerp lanes) and leaves the others bit for bit
+// (q * 1 is exact).
+template <class T, class Mask>
+inline void NormalizeLanes(Mask mask, T q[4]) {
+  const T one = Constant<T>(1.0f);
+  const T inv_length = one / Sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  const T scale = Select(mask, inv_length, one);
+  for (int c = 0; c < 4; ++c) q[c] = q[c] * scale;
+}
+
+template <class T>
+inline void SlerpLane(const T a[4], const T b[4], T u, T out[4]) {
+  NormalizeLanes(SlerpLaneUnnormalized(a, b, u, out), out);
+}
+
+#if defined(__SSE2__)
+// Batched form: the normalisation is skipped when no lane needs it (the usual case), with the
+// same results as SlerpLane.
+inline void SlerpLaneSkipNormalize(const F4 a[4], const F4 b[4], F4 u, F4 out[4]) {
+  const M4 nearly_equal = SlerpLaneUnnormalized(a, b, u, out);
+  if (_mm_movemask_ps(nearly_equal.v) != 0) NormalizeLanes(nearly_equal, out);
+}
+#endif
 
 }  // namespace slerp_detail
 
@@ -167,7 +188,7 @@ struct SlerpBatch {
                         {_mm_load_ps(&b[2][i])},
                         {_mm_load_ps(&b[3][i])}};
       F4 r[4];
-      slerp_detail::SlerpLane<F4>(qa, qb, F4{_mm_load_ps(&u[i])}, r);
+      slerp_detail::SlerpLaneSkipNormalize(qa, qb, F4{_mm_load_ps(&u[i])}, r);
       for (int c = 0; c < 4; ++c) _mm_store_ps(&out[c][i], r[c].v);
     }
 #else

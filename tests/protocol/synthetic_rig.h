@@ -30,8 +30,8 @@ struct SyntheticRig {
   glm::quat LocalRotation(int j, double t) const {
     const double f = 1.0 + 0.13 * j;
     const double amp = j == 0 ? 0.2 : 0.6;
-    const float a = static_cast<float>(amp * std::sin(2.0 * M_PI * f * t * 0.8 + j));
-    const float b = static_cast<float>(0.3 * amp * std::sin(2.0 * M_PI * 2.1 * t + 0.5 * j));
+    const float a = static_cast<float>(amp * std::sin(6.283185307179586 * f * t * 0.8 + j));
+    const float b = static_cast<float>(0.3 * amp * std::sin(6.283185307179586 * 2.1 * t + 0.5 * j));
     return glm::angleAxis(a, glm::normalize(glm::vec3(1.0f, 0.2f * j, 0.1f))) *
            glm::angleAxis(b, glm::vec3(0.0f, 0.0f, 1.0f));
   }

@@ -1,0 +1,79 @@
+// Shared by the protocol fuzz targets and their seed generator: a fixed rig (the synthetic
+// test rig) and the baseline poses a receiver holds (ticks 1000..1003), so fuzzed compact blocks
+// can reach every decoding path.
+#pragma once
+
+#include <cmath>
+#include <span>
+#include <vector>
+
+#include "protocol/frame.h"
+#include "protocol/palette_codec.h"
+#include "tests/protocol/synthetic_rig.h"
+
+namespace posecast::protocol::fuzzing {
+
+inline constexpr uint32_t kFirstBaselineTick = 1000;
+inline constexpr int kBaselines = 4;
+
+struct Receiver {
+  testing::SyntheticRig rig = testing::MakeSyntheticRig();
+  PoseHistory history{rig.codec, 8};
+  QuantizedPose staging;
+  std::vector<glm::mat4> palette, scratch;
+  std::vector<float> morphs;
+
+  Receiver() {
+    staging.Resize(rig.codec);
+    palette.resize(rig.num_joints());
+    scratch.resize(rig.num_joints());
+    morphs.resize(rig.codec.num_morph_weights);
+    QuantizedPose previous;
+    previous.Resize(rig.codec);
+    for (int i = 0; i < kBaselines; ++i) {
+      const uint32_t tick = kFirstBaselineTick + static_cast<uint32_t>(i);
+      std::vector<glm::mat4> p;
+      rig.Palette(tick / 60.0, p);
+      PoseInput in;
+      in.tick = tick;
+      in.palette = p;
+      QuantizedPose* slot = history.Insert(tick);
+      QuantizePose(rig.codec, in, i > 0 ? &previous : nullptr, scratch, *slot);
+      previous = *slot;
+    }
+  }
+
+  // Decodes every block of a frame body; returns how many decoded.
+  int DecodeFrame(std::span<const uint8_t> body) {
+    FrameView view;
+    if (ReadFrame(body, view) != WireError::kNone) return 0;
+    ByteReader r(view.blocks);
+    int decoded = 0;
+    for (int i = 0; i < view.block_count; ++i) {
+      BlockHeader h;
+      if (!ReadBlockHeader(r, h)) return decoded;  // ReadFrame checked them: cannot happen
+      if (h.encoding == Encoding::kRaw) {
+        glm::mat4 model;
+        decoded += DecodeRawBlock(rig.codec, h, palette, model, morphs) == WireError::kNone;
+        continue;
+      }
+      Baselines base;
+      if (h.baseline_count >= 1) base.a = history.Find(view.tick - h.age_a);
+      if (h.baseline_count >= 2) base.b = history.Find(view.tick - h.age_a - h.gap_b);
+      if (DecodeCompactBlock(rig.codec, h, view.tick, base, staging) == WireError::kNone) {
+        ++decoded;
+        ReconstructPalette(rig.codec, staging, palette, scratch);
+        for (const glm::mat4& m : palette) {
+          for (int c = 0; c < 4; ++c) {
+            for (int k = 0; k < 4; ++k) {
+              if (!std::isfinite(m[c][k])) __builtin_trap();
+            }
+          }
+        }
+      }
+    }
+    return decoded;
+  }
+};
+
+}  // namespace posecast::protocol::fuzzing

@@ -49,10 +49,13 @@ inline F4 Sqrt(F4 x) { return {_mm_sqrt_ps(x.v)}; }
 
 template <class T>
 inline T Constant(float c) {
-  if constexpr (std::is_same_v<T, float>) {
-    return c;
-  } else {
-    return T{_mm_set1_ps(c)};
+#if defined(__SSE2__)
+  if constexpr (std::is_same_v<T, F4>) {
+    return F4{_mm_set1_ps(c)};
+  } else
+#endif
+  {
+    return T(c);
   }
 }
 

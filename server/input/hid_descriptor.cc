@@ -59,6 +59,7 @@ bool ParseHidDescriptor(std::span<const uint8_t> bytes, HidDescriptor& out, std:
   std::vector<GlobalState> stack;
   LocalState local;
   int depth = 0;
+  size_t total_usages = 0;
 
   auto add_range = [&](size_t offset) {
     if (local.usage_min > local.usage_max) {
@@ -137,6 +138,12 @@ bool ParseHidDescriptor(std::span<const uint8_t> bytes, HidDescriptor& out, std:
           if (bits > 0) {
             if (out.fields.size() >= limits.max_fields) {
               error = At(offset, "more than " + std::to_string(limits.max_fields) + " fields");
+              return false;
+            }
+            total_usages += local.usages.size();
+            if (total_usages > limits.max_total_usages) {
+              error = At(offset, "more than " + std::to_string(limits.max_total_usages) +
+                                     " usages in the descriptor");
               return false;
             }
             HidField field;

@@ -77,6 +77,7 @@ struct HidDescriptor {
 struct HidParseLimits {
   size_t max_fields = 4096;
   size_t max_usages_per_field = 4096;
+  size_t max_total_usages = 65536;
   uint32_t max_report_bits = 65535 * 8;
   int max_collection_depth = 64;
   int max_push_depth = 16;

@@ -40,6 +40,7 @@ int HatDirection(int64_t raw, int64_t min, int64_t max) {
 std::unique_ptr<HidReportDecoder> HidReportDecoder::Create(const HidDescriptor& descriptor,
                                                            std::string& error) {
   auto decoder = std::unique_ptr<HidReportDecoder>(new HidReportDecoder());
+  size_t total_controls = 0;
   decoder->uses_report_ids_ = descriptor.uses_report_ids;
   for (const HidReportInfo& info : descriptor.reports) {
     if (info.type != ReportType::kInput) continue;
@@ -66,6 +67,11 @@ std::unique_ptr<HidReportDecoder> HidReportDecoder::Create(const HidDescriptor& 
         continue;
       }
       const bool is_signed = field.IsSigned();
+      total_controls += field.count;
+      if (total_controls > kMaxControls) {
+        error = "descriptor declares more than " + std::to_string(kMaxControls) + " input values";
+        return nullptr;
+      }
       if (field.IsVariable()) {
         for (uint32_t i = 0; i < field.count; ++i) {
           Control control;

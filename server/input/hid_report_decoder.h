@@ -18,6 +18,7 @@ namespace posecast::input {
 class HidReportDecoder final : public ReportDecoder {
  public:
   enum class Kind : uint8_t { kAxis, kHat, kButton, kValue };
+  static constexpr size_t kMaxControls = 8192;
 
   struct Control {
     std::string name;  // unique within its report: repeated usages get _2, _3, ...
@@ -50,8 +51,8 @@ class HidReportDecoder final : public ReportDecoder {
     uint32_t button_last = 0;
   };
 
-  // Builds the decoder for the descriptor's input reports. Fails only when the descriptor has
-  // no input report at all.
+  // Builds the decoder for the descriptor's input reports. Fails when the descriptor has no
+  // input report, or more than kMaxControls input values (no real device comes close).
   static std::unique_ptr<HidReportDecoder> Create(const HidDescriptor& descriptor,
                                                   std::string& error);
 

@@ -158,11 +158,15 @@ void GraphInstance::EvaluatePose() {
 void GraphInstance::ReportMachine(int slot, float weight, int layer) {
   const MachineSlotDef& slot_def = graph_->machine_slots[slot];
   const MachineState& m = machines_[slot];
+  float shares[kMaxActiveStates];
   float above = 1.0f;
   for (int i = m.count - 1; i >= 0; --i) {
     const float u = i == 0 ? 1.0f : m.stack[i].fade_weight;
-    const float share = weight * above * u;
+    shares[i] = weight * above * u;
     above *= 1.0f - u;
+  }
+  for (int i = 0; i < m.count; ++i) {  // reported oldest first
+    const float share = shares[i];
     const int child = slot_def.child_slot[m.stack[i].state];
     if (child >= 0) {
       ReportMachine(child, share, layer);

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <string>
 
 #include "default_rig_test_util.h"
@@ -91,9 +92,10 @@ TEST(DefaultRigClips, LoopWithoutAJump) {
   }
 }
 
-// Walk and run are in place: while a foot is in contact it moves backward at speed_mps in
-// model space, so with the character moving forward (+Z) at that speed it stays on its
-// contact point in world space. Checked densely (every millisecond), between keys too.
+// Walk and run are in place: while a joint is in contact (extras.contacts: the ball of the
+// foot, toe_*, for the whole contact, the ankle, foot_*, while the heel is down) it moves
+// backward at speed_mps in model space, so with the character moving forward (+Z) at that speed
+// it stays on its contact point in world space. Checked every millisecond, between keys too.
 void ExpectFeetStayPlanted(const std::string& name) {
   const anim::import::Rig& rig = DefaultRig();
   const anim::Clip& clip = rig.clips[static_cast<size_t>(ClipIndex(rig, name))];
@@ -103,37 +105,39 @@ void ExpectFeetStayPlanted(const std::string& name) {
   const double speed = extras["speed_mps"].get<double>();
   ASSERT_GT(speed, 0.5);
   ASSERT_TRUE(extras["contacts"].is_array());
-  double contact_time[2] = {0.0, 0.0};
+  std::map<std::string, double> contact_time;
   RigEvaluator eval(rig, DefaultPrimitive());
   for (const Json& contact : extras["contacts"]) {
-    const std::string foot = contact["joint"].get<std::string>();
-    const std::string side = foot.substr(foot.size() - 2);
+    const std::string joint = contact["joint"].get<std::string>();
     const double start = contact["start"].get<double>(), end = contact["end"].get<double>();
     ASSERT_LE(0.0, start);
     ASSERT_LT(start, end);
     ASSERT_LE(end, static_cast<double>(clip.end_time) + 1e-6);
-    contact_time[side == "_l" ? 0 : 1] += end - start;
-    for (const std::string& joint : {foot, "toe" + side}) {
-      const int slot = SlotOf(rig.skeleton, joint);
-      auto world = [&](double t) {
-        eval.Evaluate(clip, static_cast<float>(t));
-        return glm::dvec3(eval.Position(slot)) + glm::dvec3(0.0, 0.0, speed * t);
-      };
-      const glm::dvec3 anchor = world(start);
-      EXPECT_LT(anchor.y, 0.1) << name << " " << joint << ": a contact is on the ground";
-      double worst = 0.0;
-      const int steps = static_cast<int>(std::ceil((end - start) / 0.001));
-      for (int i = 0; i <= steps; ++i) {
-        const double t = std::min(end, start + 0.001 * i);
-        worst = std::max(worst, glm::length(world(t) - anchor));
-      }
-      EXPECT_LE(worst, 0.001) << name << " " << joint << " [" << start << ", " << end << "]";
-      std::printf("%s %s contact [%.3f, %.3f] s: max drift %.3g m\n", name.c_str(),
-                  joint.c_str(), start, end, worst);
+    contact_time[joint] += end - start;
+    const int slot = SlotOf(rig.skeleton, joint);
+    auto world = [&](double t) {
+      eval.Evaluate(clip, static_cast<float>(t));
+      return glm::dvec3(eval.Position(slot)) + glm::dvec3(0.0, 0.0, speed * t);
+    };
+    const glm::dvec3 anchor = world(start);
+    EXPECT_LT(anchor.y, 0.1) << name << " " << joint << ": a contact is on the ground";
+    double worst = 0.0;
+    const int steps = static_cast<int>(std::ceil((end - start) / 0.001));
+    for (int i = 0; i <= steps; ++i) {
+      const double t = std::min(end, start + 0.001 * i);
+      worst = std::max(worst, glm::length(world(t) - anchor));
     }
+    EXPECT_LE(worst, 0.001) << name << " " << joint << " [" << start << ", " << end << "]";
+    std::printf("%s %s contact [%.3f, %.3f] s: max drift %.3g m\n", name.c_str(), joint.c_str(),
+                start, end, worst);
   }
-  // Each foot is on the ground for a real part of the cycle.
-  for (double t : contact_time) EXPECT_GE(t, 0.2 * clip.duration()) << name;
+  // Each foot is on the ground for a real part of the cycle, heel down for part of it.
+  for (const char* toe : {"toe_l", "toe_r"}) {
+    EXPECT_GE(contact_time[toe], 0.2 * clip.duration()) << name << " " << toe;
+  }
+  for (const char* foot : {"foot_l", "foot_r"}) {
+    EXPECT_GE(contact_time[foot], 0.1 * clip.duration()) << name << " " << foot;
+  }
 }
 
 TEST(DefaultRigClips, WalkFeetDoNotSlideAtTheStatedSpeed) { ExpectFeetStayPlanted("walk"); }

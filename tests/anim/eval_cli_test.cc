@@ -242,6 +242,15 @@ TEST(EvalCli, MorphWeightsAtKeysEqualTheKeyValues) {
   }
 }
 
+TEST(EvalCli, DefaultCharacter) {
+  // The embedded rig needs no shared files.
+  const Json out = EvalJson({"default", "--clip", "0", "--times", "0,0.5", "--vertices"});
+  ASSERT_EQ(out["frames"].size(), 2u);
+  EXPECT_GT(out["joints"].size(), 1u);
+  EXPECT_GT(out["frames"][0]["skinned_positions"].size(), 0u);
+  ExpectFiniteNumbers(out);
+}
+
 TEST(EvalCli, ErrorsExitOneWithEmptyStdout) {
   POSECAST_REQUIRE_SHARED("assets");
   const std::vector<std::vector<std::string>> bad = {

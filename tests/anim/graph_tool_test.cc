@@ -148,7 +148,7 @@ TEST(GraphTool, RunPrintsExactlyOneJsonLinePerTick) {
 // in a Release build and copying the last line's pose_hash; Debug, Release and ASan builds must
 // all reproduce it (-ffp-contract=off, no fast-math, fixed accumulation order). Change it only
 // with a commit note saying why the poses changed.
-constexpr const char* kRecordedFinalHash = "RECORD_ME";
+constexpr const char* kRecordedFinalHash = "71ef99f0727c7814";
 
 TEST(GraphTool, PoseHashesMatchInProcessRunAndTheRecordedConstant) {
   const RunResult r = RunTool("graph run default --ticks 240 --inputs " + InputsFile());
@@ -164,7 +164,7 @@ TEST(GraphTool, PoseHashesMatchInProcessRunAndTheRecordedConstant) {
     if (k == 150) instance.SetFloat(speed, 0.0f);
     instance.Tick();
     // Independent hash of the palette: FNV-1a 64 over the 12 floats of each joint's 3x4.
-    uint64_t h = 1469598103934665603ULL;
+    uint64_t h = 14695981039346656037ULL;  // FNV-1a 64 offset basis
     for (const glm::mat4& m : instance.palette()) {
       for (int c = 0; c < 4; ++c) {
         for (int row = 0; row < 3; ++row) {

@@ -212,6 +212,25 @@ TEST(ImportValid, NormalisedIntegersAndQuantizationRequired) {
   ExpectError(f.Text(), "extensionsRequired[0]", "unsupported extension");
 }
 
+TEST(ImportValid, NormalisedUnsignedByteWeights) {
+  TestFile f = Base();
+  // WEIGHTS_0 as normalised unsigned bytes: 255 -> 1, 51 + 204 -> 0.2 + 0.8.
+  const int a = f.AddAccessor(std::vector<uint8_t>{51, 204, 0, 0, 255, 0, 0, 0, 255, 0, 0, 0},
+                              kUnsignedByte, "VEC4", 3, true);
+  f.json["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"] = a;
+  Asset asset;
+  std::string error;
+  ASSERT_TRUE(Import(f.Text(), &asset, &error)) << error;
+  const auto& w = asset.meshes[0].primitives[0].weights[0];
+  EXPECT_FLOAT_EQ(w[0][0], 0.2f);
+  EXPECT_FLOAT_EQ(w[0][1], 0.8f);
+  EXPECT_FLOAT_EQ(w[1][0], 1.0f);
+  EXPECT_TRUE(asset.warnings.empty());
+  // Not normalised: integer weights are not allowed.
+  f.json["accessors"][a].erase("normalized");
+  ExpectError(f.Text(), "meshes[0].primitives[0].attributes.WEIGHTS_0: expected VEC4 of float", "");
+}
+
 TEST(ImportValid, ByteStrideInterleaved) {
   TestFile f = Base();
   // Three positions interleaved with a padding float: stride 16.
@@ -406,6 +425,12 @@ TEST(ImportErrors, ExternalBufferFromMemoryIsRefused) {
   ExpectError(j.dump(), "buffers[0].uri: external file 'data.bin'", "from memory");
   j["buffers"][0]["uri"] = "data:application/octet-stream;base64,AAAA";
   ExpectError(j.dump(), "buffers[0]: data URI holds 3 bytes", "byteLength is");
+}
+
+TEST(ImportErrors, NodeWeightsWithoutMorphTargets) {
+  TestFile f = Base();
+  f.json["nodes"][0]["weights"] = {0.5};
+  ExpectError(f.Text(), "nodes[0].weights: 1 weights, its mesh has 0 morph targets", "");
 }
 
 TEST(ImportErrors, WeightsChannelWithoutMorphTargets) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <deque>
 
+#include "anim/blending_job.h"
 #include "anim/graph/blend_space.h"
 #include "anim/graph/loader_internal.h"
 
@@ -127,6 +128,11 @@ void Loader::ReadBlendSpace(const toml::table& t, const std::string& where, bool
   if (samples == nullptr || samples->size() < needed) {
     problems_.Add(Join(where, "samples"),
                   "needs an array of at least " + std::to_string(needed) + " {clip, at}");
+    return;
+  }
+  if (samples->size() > static_cast<size_t>(anim::kMaxBlendLayers)) {
+    problems_.Add(Join(where, "samples"), "more than " + std::to_string(anim::kMaxBlendLayers) +
+                                              " samples");
     return;
   }
   bool ok = true;

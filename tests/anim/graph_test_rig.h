@@ -82,12 +82,14 @@ inline std::shared_ptr<const Rig> MakeTestRig() {
   return rig;
 }
 
+#if defined(ADD_FAILURE)  // the GoogleTest helpers below (the fuzzer uses only the rig)
 // Loads `text` against the test rig; fails the test (and returns null) on any problem.
 inline std::shared_ptr<const GraphDef> LoadTestGraph(std::string_view text) {
   LoadResult result = LoadGraph(text, "test.graph.toml", MakeTestRig());
   for (const std::string& p : result.problems) ADD_FAILURE() << p;
   return result.graph;
 }
+#endif
 
 inline float StateWeight(const GraphInstance& instance, int layer, std::string_view name) {
   float w = 0.0f;

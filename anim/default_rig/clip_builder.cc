@@ -54,6 +54,12 @@ class Poser {
     delta_[j] = q * delta_[j];
   }
   void SetPelvisOffset(const dvec3& offset) { pelvis_offset_ = offset; }
+  // Forces joint's world rotation (its subtree follows) on the next Evaluate().
+  void SetWorldRotation(const std::string& joint, const dquat& q) {
+    const size_t j = static_cast<size_t>(FindJoint(c_, joint));
+    override_[j] = q;
+    has_override_[j] = true;
+  }
 
   void Evaluate() {
     for (size_t j = 0; j < c_.joints.size(); ++j) {
@@ -237,58 +243,76 @@ RawClip Idle(const RawCharacter& c) {
 }
 
 // ---- walk and run: a gait from a few parameters. ----
+// Each foot's cycle: contact (the ball of the foot, joint toe_*, stays on one ground point; the
+// whole foot is flat for the first flat_keys, then the heel rises about the ball until
+// toe-off), then swing (the ball follows a cubic Hermite path back to the next touch-down while
+// the foot levels out). The toes stay level throughout, bending at the ball.
 struct Gait {
   const char* name;
-  double speed;         // m/s
-  double period;        // seconds per cycle (two steps)
-  int keys;             // keys per cycle; keys * stance and keys / 2 must be integers
-  int stance_keys;      // keys of each foot's contact (stance fraction = stance_keys / keys)
-  double lift;          // swing foot clearance, m
-  double bob;           // pelvis vertical oscillation (twice per cycle), m
-  double bob_low_phase; // cycle phase of the lowest pelvis
-  double sway;          // pelvis sideways oscillation, m
-  double yaw;           // pelvis twist amplitude, rad
-  double lean;          // forward lean, rad
-  double arm_swing;     // rad
-  double elbow;         // base elbow flexion, rad
-  double elbow_swing;   // extra flexion when the arm is forward, rad
-  double stance_center; // ankle offset ahead of the hip at mid-stance, m
+  double speed;          // m/s
+  double period;         // seconds per cycle (two steps)
+  int keys;              // keys per cycle; even
+  int stance_keys;       // keys of each foot's contact (stance fraction = stance_keys / keys)
+  int flat_keys;         // keys of the contact with the heel down
+  double toe_off_pitch;  // heel rise at toe-off, rad
+  double lift;           // swing foot clearance, m
+  double bob;            // pelvis vertical oscillation (twice per cycle), m
+  double bob_low_phase;  // cycle phase of the lowest pelvis
+  double sway;           // pelvis sideways oscillation, m
+  double yaw;            // pelvis twist amplitude, rad
+  double lean;           // forward lean, rad
+  double arm_swing;      // rad
+  double elbow;          // base elbow flexion, rad
+  double elbow_swing;    // extra flexion when the arm is forward, rad
+  double stance_center;  // ball of the foot ahead of the hip at mid-contact, m
 };
 
 struct FootState {
   dvec3 ankle;
+  dquat foot_rotation;  // world
   bool contact = false;
 };
 
-// Ankle target of a foot whose cycle is shifted by `offset_keys`.
-FootState FootAt(const Gait& g, int key, int offset_keys, const dvec3& rest_ankle) {
+// Foot of a leg whose cycle is shifted by `offset_keys`; `foot` and `toe` are its joints.
+FootState FootAt(const Gait& g, int key, int offset_keys, const RawJoint& foot,
+                 const RawJoint& toe) {
   const int q_keys = ((key - offset_keys) % g.keys + g.keys) % g.keys;
   const double q = static_cast<double>(q_keys) / g.keys;
   const double beta = static_cast<double>(g.stance_keys) / g.keys;
   const double stride = g.speed * beta * g.period;  // distance covered while in contact
+  dvec3 ball = toe.world_position;
+  double pitch = 0.0;
   FootState s;
-  s.ankle = rest_ankle;
   if (q_keys <= g.stance_keys) {
     s.contact = true;
-    s.ankle.z = g.stance_center + 0.5 * stride - g.speed * q * g.period;
-    return s;
+    ball.z = g.stance_center + 0.5 * stride - g.speed * q * g.period;
+    if (q_keys > g.flat_keys) {
+      pitch = g.toe_off_pitch * dmath::SmoothStep(static_cast<double>(q_keys - g.flat_keys) /
+                                                  (g.stance_keys - g.flat_keys));
+    }
+  } else {
+    // Cubic Hermite from lift-off back to touch-down ahead, leaving and arriving at the
+    // contact velocity so the path has no kink.
+    const double u = (q - beta) / (1.0 - beta);
+    const double z0 = g.stance_center - 0.5 * stride;
+    const double z1 = g.stance_center + 0.5 * stride;
+    const double m = -g.speed * (1.0 - beta) * g.period;
+    const double u2 = u * u, u3 = u2 * u;
+    ball.z = (2 * u3 - 3 * u2 + 1) * z0 + (u3 - 2 * u2 + u) * m + (-2 * u3 + 3 * u2) * z1 +
+             (u3 - u2) * m;
+    const double arch = 4.0 * u * (1.0 - u);
+    ball.y += g.lift * arch * arch;
+    pitch = g.toe_off_pitch * (1.0 - dmath::SmoothStep(u / 0.5));
   }
-  // Swing: cubic Hermite from lift-off back to touch-down ahead, leaving and arriving at the
-  // contact velocity so the foot's path has no kink.
-  const double u = (q - beta) / (1.0 - beta);
-  const double z0 = g.stance_center - 0.5 * stride;
-  const double z1 = g.stance_center + 0.5 * stride;
-  const double m = -g.speed * (1.0 - beta) * g.period;
-  const double u2 = u * u, u3 = u2 * u;
-  s.ankle.z = (2 * u3 - 3 * u2 + 1) * z0 + (u3 - 2 * u2 + u) * m + (-2 * u3 + 3 * u2) * z1 +
-              (u3 - u2) * m;
-  const double arch = 4.0 * u * (1.0 - u);
-  s.ankle.y += g.lift * arch * arch;
+  // Heel up is a rotation about the ball's lateral (X) axis.
+  const dquat heel_rise = dmath::RotX(pitch);
+  s.ankle = ball + heel_rise * (foot.world_position - toe.world_position);
+  s.foot_rotation = heel_rise * foot.world_rotation;
   return s;
 }
 
 // Poses the whole body for one key at pelvis height offset `drop`; returns the largest leg
-// extension ratio (see Poser::SolveLeg).
+// extension ratio of a foot in contact (see Poser::SolveLeg).
 double PoseGait(const RawCharacter& c, const Gait& g, int key, double drop, Poser& poser) {
   const double p = static_cast<double>(key) / g.keys;
   const double cycle = dmath::kTwoPi * p;
@@ -322,7 +346,8 @@ double PoseGait(const RawCharacter& c, const Gait& g, int key, double drop, Pose
   for (int side = 0; side < 2; ++side) {
     const std::string sfx = side == 0 ? "_l" : "_r";
     const RawJoint& foot = c.joints[static_cast<size_t>(FindJoint(c, "foot" + sfx))];
-    FootState s = FootAt(g, key, side == 0 ? 0 : g.keys / 2, foot.world_position);
+    const RawJoint& toe = c.joints[static_cast<size_t>(FindJoint(c, "toe" + sfx))];
+    FootState s = FootAt(g, key, side == 0 ? 0 : g.keys / 2, foot, toe);
     if (!s.contact) {
       // A foot in the air may fall short of its path: pull it in rather than lowering the
       // whole body (only contacts must be reached exactly).
@@ -331,11 +356,24 @@ double PoseGait(const RawCharacter& c, const Gait& g, int key, double drop, Pose
       const dvec3 to_ankle = s.ankle - hip;
       if (glm::length(to_ankle) > reach) s.ankle = hip + glm::normalize(to_ankle) * reach;
     }
-    const double ratio = poser.SolveLeg(sfx, s.ankle, pole, foot.world_rotation);
+    const double ratio = poser.SolveLeg(sfx, s.ankle, pole, s.foot_rotation);
     if (s.contact) worst = std::max(worst, ratio);
+    poser.SetWorldRotation("toe" + sfx, toe.world_rotation);  // toes stay level
   }
   poser.Evaluate();
   return worst;
+}
+
+// Adds a contact window [start, end] of a cycle of length `period`, split in two when it runs
+// past the loop end.
+void AddContact(RawClip& clip, const std::string& joint, double start, double end,
+                double period) {
+  if (end <= period) {
+    clip.contacts.push_back({joint, start, end});
+  } else {
+    clip.contacts.push_back({joint, 0.0, end - period});
+    clip.contacts.push_back({joint, start, period});
+  }
 }
 
 RawClip Locomotion(const RawCharacter& c, const Gait& g) {
@@ -358,15 +396,14 @@ RawClip Locomotion(const RawCharacter& c, const Gait& g) {
     rec.Record(g.period * k / g.keys, poser, 0.0);
   }
   rec.CloseLoop(g.period);
+  // The left foot lands at t = 0, the right one half a cycle later.
   const double stance = g.period * g.stance_keys / g.keys;
-  clip.contacts.push_back({"foot_l", 0.0, stance});
-  // The right foot lands at mid-cycle; its contact wraps past the loop end when longer.
-  const double half = 0.5 * g.period;
-  if (half + stance <= g.period) {
-    clip.contacts.push_back({"foot_r", half, half + stance});
-  } else {
-    clip.contacts.push_back({"foot_r", 0.0, half + stance - g.period});
-    clip.contacts.push_back({"foot_r", half, g.period});
+  const double flat = g.period * g.flat_keys / g.keys;
+  for (int side = 0; side < 2; ++side) {
+    const std::string sfx = side == 0 ? "_l" : "_r";
+    const double land = side == 0 ? 0.0 : 0.5 * g.period;
+    AddContact(clip, "foot" + sfx, land, land + flat, g.period);
+    AddContact(clip, "toe" + sfx, land, land + stance, g.period);
   }
   return clip;
 }
@@ -403,14 +440,14 @@ void BuildClips(RawCharacter& c) {
   c.clips.push_back(Idle(c));
   // 1.4 m/s at two steps per second: an ordinary walking pace with double support.
   const Gait walk{.name = "walk", .speed = 1.4, .period = 1.0, .keys = 100, .stance_keys = 52,
-                  .lift = 0.09, .bob = 0.025, .bob_low_phase = 0.01, .sway = 0.015,
-                  .yaw = 0.09, .lean = 0.04, .arm_swing = 0.35, .elbow = 0.25,
-                  .elbow_swing = 0.25, .stance_center = 0.0};
+                  .flat_keys = 30, .toe_off_pitch = 0.55, .lift = 0.09, .bob = 0.025,
+                  .bob_low_phase = 0.01, .sway = 0.015, .yaw = 0.09, .lean = 0.04,
+                  .arm_swing = 0.35, .elbow = 0.25, .elbow_swing = 0.25, .stance_center = 0.03};
   // 4 m/s at ~171 steps per minute, short contacts and a flight phase.
   const Gait run{.name = "run", .speed = 4.0, .period = 0.7, .keys = 200, .stance_keys = 52,
-                 .lift = 0.16, .bob = 0.03, .bob_low_phase = 0.13, .sway = 0.02, .yaw = 0.14,
-                 .lean = 0.15, .arm_swing = 0.7, .elbow = 1.2, .elbow_swing = 0.3,
-                 .stance_center = 0.0};
+                 .flat_keys = 24, .toe_off_pitch = 0.7, .lift = 0.16, .bob = 0.03,
+                 .bob_low_phase = 0.13, .sway = 0.02, .yaw = 0.14, .lean = 0.15,
+                 .arm_swing = 0.7, .elbow = 1.2, .elbow_swing = 0.3, .stance_center = 0.03};
   c.clips.push_back(Locomotion(c, walk));
   c.clips.push_back(Locomotion(c, run));
   c.clips.push_back(Wave(c));

@@ -22,7 +22,10 @@ constexpr Command kCommands[] = {
     Command{"hid",
             "hid replay FILE [--descriptor F] [--json] [--realtime] | list | monitor [SELECTOR]",
             RunHid},
-    Command{"graph", "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] [--rig PATH]", RunGraph},
+    Command{"graph",
+            "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] "
+            "[--rig PATH]",
+            RunGraph},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
     Command{"demo", "demo [--out FILE.glb]", RunDemo},
 };

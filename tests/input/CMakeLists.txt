@@ -5,7 +5,7 @@ posecast_add_test(input_protocol_test
   SOURCES protocol_test.cc
   LIBS posecast::input)
 posecast_add_test(input_hub_test
-  SOURCES hub_test.cc pad_mapping_test.cc
+  SOURCES hub_test.cc pad_mapping_test.cc sdl_mapping_test.cc
   LIBS posecast::input)
 posecast_add_test(input_replay_cli_test
   SOURCES replay_cli_test.cc

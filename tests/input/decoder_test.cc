@@ -320,3 +320,29 @@ TEST(HidDecoder, EveryDescriptorBuildsADecoderThatSurvivesRandomReports) {
 
 }  // namespace
 }  // namespace posecast::input
+
+namespace posecast::input {
+namespace {
+
+// The reading thread decodes into buffers sized once by Reserve(): no decode may grow them.
+TEST(HidDecoder, DecodeNeverReallocatesAfterReserve) {
+  POSECAST_REQUIRE_SHARED("hid");
+  for (const auto& path : testing::HidFiles(".hidrecord")) {
+    const HidRecording recording = testing::LoadRecording(path.filename().string());
+    auto decoder = DecoderFor(recording.descriptor);
+    DecodedReport out;
+    decoder->Reserve(out);
+    const auto* usages = out.usages.data();
+    const auto* axes = out.axes.data();
+    const auto* buttons = out.buttons.data();
+    for (const RecordedReport& r : recording.reports) {
+      ASSERT_EQ(decoder->Decode(r.bytes, out), DecodeStatus::kOk);
+      EXPECT_EQ(out.usages.data(), usages) << path;
+      EXPECT_EQ(out.axes.data(), axes) << path;
+      EXPECT_EQ(out.buttons.data(), buttons) << path;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace posecast::input

@@ -3,9 +3,15 @@
 // tick ("per_joint"), one thread, for 1, 100, 1000 and 10000 instances of CesiumMan (one clip,
 // blended with itself half a period later) and Fox (Walk blended with Run). Each instance has
 // its own contexts and buffers and its own time offset; one benchmark iteration is one tick
-// of 1/60 s for all instances.
+// of 1/60 s for all instances. per_joint is CPU time / (instances * joints).
+//
+// Reproduce (Release build):
+//   cmake --build build --target anim_pipeline_bench
+//   build/tests/bench/anim_pipeline_bench --benchmark_repetitions=5
+//       --benchmark_report_aggregates_only=true     (one command line)
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -161,8 +167,23 @@ void RunPipeline(benchmark::State& state, const Character* character) {
 void BM_CesiumMan(benchmark::State& state) { RunPipeline(state, CesiumMan()); }
 void BM_Fox(benchmark::State& state) { RunPipeline(state, Fox()); }
 
-BENCHMARK(BM_CesiumMan)->Arg(1)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_Fox)->Arg(1)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond);
+// On a shared machine the least-disturbed repetition is informative next to the median.
+double Min(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+
+BENCHMARK(BM_CesiumMan)
+    ->Arg(1)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Unit(benchmark::kMicrosecond)
+    ->ComputeStatistics("min", Min);
+BENCHMARK(BM_Fox)
+    ->Arg(1)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Unit(benchmark::kMicrosecond)
+    ->ComputeStatistics("min", Min);
 
 }  // namespace
 }  // namespace posecast::anim

@@ -28,6 +28,9 @@ constexpr Command kCommands[] = {
             RunGraph},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
     Command{"demo", "demo [--out FILE.glb]", RunDemo},
+    Command{"watch", "watch HOST:PORT [--seconds S] [--encoding compact|raw] [--transport udp|tcp] [--json]", RunWatch},
+    Command{"set", "set HOST:PORT ENTITY PARAM VALUE --token T", RunSet},
+    Command{"fire", "fire HOST:PORT ENTITY TRIGGER --token T", RunFire},
 };
 
 void PrintUsage(std::FILE* out) {

@@ -35,4 +35,9 @@ int RunEval(Args args);
 // graph.cc: `posecast graph check|show|run` (animation graphs, anim/graph/).
 int RunGraph(Args args);
 
+// watch.cc / set.cc / fire.cc: daemon tools (posecastd, client/lib).
+int RunWatch(Args args);
+int RunSet(Args args);
+int RunFire(Args args);
+
 }  // namespace posecast::cli

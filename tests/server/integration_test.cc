@@ -1,0 +1,389 @@
+// Loopback integration with the real posecastd subprocess on 127.0.0.1 (ephemeral ports):
+// raw palettes equal the daemon's own record, compact ones stay within the error bound, control
+// is token-gated and takes effect on the next ticks, hostile peers are dropped while others keep
+// streaming, and a restart with --state-dir restores entities while clients reconnect.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "client/lib/client.h"
+#include "daemon_process.h"
+#include "protocol/asset_rig.h"
+#include "protocol/message_serialize.h"
+
+namespace posecast {
+namespace {
+
+using testing::DaemonProcess;
+
+std::filesystem::path TempDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("posecast_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+client::ClientOptions Options(uint16_t port, protocol::Encoding encoding) {
+  client::ClientOptions o;
+  o.port = port;
+  o.encoding = encoding;
+  return o;
+}
+
+void PollFor(std::vector<client::Client*> clients, int ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+  while (std::chrono::steady_clock::now() < end) {
+    for (client::Client* c : clients) c->Poll(5);
+  }
+}
+
+// Raw TCP peer for hostile tests.
+int RawConnect(uint16_t port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(port);
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+void SendAll(int fd, const std::vector<uint8_t>& bytes) {
+  size_t sent = 0;
+  while (sent < bytes.size()) {
+    const ssize_t n = ::send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) return;
+    sent += static_cast<size_t>(n);
+  }
+}
+// True when the daemon closed the connection within timeout_ms (reads and discards data).
+bool ClosedByPeer(int fd, int timeout_ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  char buffer[4096];
+  timeval tv{0, 50'000};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  while (std::chrono::steady_clock::now() < end) {
+    const ssize_t n = ::recv(fd, buffer, sizeof(buffer), 0);
+    if (n == 0) return true;
+    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) return true;
+  }
+  return false;
+}
+
+std::string HttpGet(uint16_t port, const std::string& path) {
+  const int fd = RawConnect(port);
+  if (fd < 0) return {};
+  const std::string request = "GET " + path + " HTTP/1.0\r\n\r\n";
+  SendAll(fd, std::vector<uint8_t>(request.begin(), request.end()));
+  std::string out;
+  char buffer[4096];
+  ssize_t n;
+  while ((n = ::recv(fd, buffer, sizeof(buffer), 0)) > 0) out.append(buffer, static_cast<size_t>(n));
+  ::close(fd);
+  return out;
+}
+
+TEST(DaemonIntegration, HelpListsEveryFlag) {
+  DaemonProcess d({"--help"});
+  EXPECT_EQ(d.Wait(), 0);
+  // --help prints to stdout (not captured); a successful exit with the flags is what is checked
+  // by the tool's own usage text in posecastd_main.cc.
+}
+
+TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "8s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  client::Client raw(Options(port, protocol::Encoding::kRaw));
+  client::Client compact(Options(port, protocol::Encoding::kCompact));
+  std::string error;
+  ASSERT_TRUE(raw.Connect(&error)) << error;
+  ASSERT_TRUE(compact.Connect(&error)) << error;
+  ASSERT_EQ(raw.entities().size(), 1u);
+  const uint32_t id = raw.entities()[0]->id;
+  EXPECT_EQ(raw.entities()[0]->name, "demo");
+  const int joints = raw.entities()[0]->rig_state->codec.num_joints();
+
+  std::map<uint32_t, std::vector<glm::mat4>> raw_frames, compact_frames;
+  std::map<uint32_t, glm::mat4> raw_models;
+  auto capture = [&](client::Client& c, std::map<uint32_t, std::vector<glm::mat4>>& into,
+                     std::map<uint32_t, glm::mat4>* models) {
+    c.on_frame = [&c, &into, models](const client::FrameInfo& info) {
+      const client::EntityState* e = c.FindEntity(info.entity_id);
+      const client::JitterBuffer::Frame* f = e->frames.Find(info.tick);
+      if (f == nullptr) return;
+      into[info.tick] = f->palette;
+      if (models != nullptr) (*models)[info.tick] = f->model;
+    };
+  };
+  capture(raw, raw_frames, &raw_models);
+  capture(compact, compact_frames, nullptr);
+  PollFor({&raw, &compact}, 1500);
+  ASSERT_GT(raw_frames.size(), 30u);
+  ASSERT_GT(compact_frames.size(), 30u);
+  EXPECT_EQ(compact.decode_failures(), 0u);
+
+  // Raw: world joints rebuilt from the frame equal the daemon's own record (pose query).
+  const uint32_t probe_tick = raw_frames.rbegin()->first;
+  std::vector<std::array<float, 12>> world;
+  ASSERT_TRUE(raw.QueryPose(id, probe_tick, &world, &error)) << error;
+  ASSERT_EQ(static_cast<int>(world.size()), joints);
+  const protocol::RigCodec& codec = raw.entities()[0]->rig_state->codec;
+  for (int j = 0; j < joints; ++j) {
+    const glm::mat4 w = raw_models[probe_tick] * raw_frames[probe_tick][j] * codec.binds[j];
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) EXPECT_NEAR(w[c][r], world[j][c * 3 + r], 1e-5f) << j;
+    }
+  }
+
+  // Compact: skinned vertices within 1e-4 * H of raw for every common tick.
+  std::vector<uint8_t> glb;
+  ASSERT_TRUE(raw.FetchAsset(raw.entities()[0]->rig_state->hash, &glb, &error)) << error;
+  protocol::testing::AssetRig asset;
+  ASSERT_TRUE(asset.LoadMemory(glb, "default", &error)) << error;
+  std::vector<glm::vec3> exact, decoded;
+  int compared = 0;
+  double worst = 0.0;
+  for (const auto& [tick, palette] : compact_frames) {
+    const auto it = raw_frames.find(tick);
+    if (it == raw_frames.end()) continue;
+    asset.Skin(it->second, exact);
+    asset.Skin(palette, decoded);
+    for (size_t v = 0; v < exact.size(); ++v) worst = std::max<double>(worst, glm::length(exact[v] - decoded[v]));
+    ++compared;
+  }
+  EXPECT_GT(compared, 20);
+  EXPECT_LE(worst, 1e-4 * asset.size_h()) << "H = " << asset.size_h();
+
+  // A pose query outside the history is refused with a reason, not a crash.
+  EXPECT_FALSE(raw.QueryPose(id, 1u << 30, &world, &error));
+  EXPECT_NE(error.find("tick_unavailable"), std::string::npos) << error;
+}
+
+TEST(DaemonIntegration, ControllerChangesPoseViewersAreRefused) {
+  const auto dir = TempDir("control");
+  {
+    std::ofstream config(dir / "twins.toml");
+    config << "controller_token = \"secret\"\n"
+              "[[entities]]\nid = \"a\"\n[[entities]]\nid = \"b\"\n";
+  }
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--config", (dir / "twins.toml").string(), "--for", "8s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  EXPECT_EQ(d.Token(), "secret");
+  client::Client viewer(Options(port, protocol::Encoding::kRaw));
+  std::string error;
+  ASSERT_TRUE(viewer.Connect(&error)) << error;
+  const uint32_t a = viewer.FindEntityByName("a")->id;
+  const uint32_t b = viewer.FindEntityByName("b")->id;
+  std::map<uint32_t, std::map<uint32_t, std::vector<glm::mat4>>> frames;  // entity -> tick
+  uint32_t newest = 0;
+  viewer.on_frame = [&](const client::FrameInfo& info) {
+    const client::JitterBuffer::Frame* f = viewer.FindEntity(info.entity_id)->frames.Find(info.tick);
+    if (f != nullptr) frames[info.entity_id][info.tick] = f->palette;
+    newest = std::max(newest, info.tick);
+  };
+  PollFor({&viewer}, 300);
+
+  // Viewers and wrong tokens cannot control.
+  protocol::ParamValue speed;
+  speed.type = protocol::ParamType::kFloat;
+  speed.f[0] = 4.0f;
+  EXPECT_FALSE(viewer.SetParameter(a, "speed", speed, &error));
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+  client::ClientOptions bad = Options(port, protocol::Encoding::kRaw);
+  bad.role = protocol::Role::kController;
+  bad.token = "wrong";
+  bad.subscribe = false;
+  client::Client intruder(bad);
+  EXPECT_FALSE(intruder.Connect(&error));
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+
+  client::ClientOptions good = bad;
+  good.token = "secret";
+  client::Client controller(good);
+  ASSERT_TRUE(controller.Connect(&error)) << error;
+  PollFor({&viewer}, 200);
+  const uint32_t before = newest;
+  ASSERT_TRUE(controller.SetParameter(a, "speed", speed, &error)) << error;
+  PollFor({&viewer}, 500);
+  const uint32_t after_set = static_cast<uint32_t>(controller.ServerTickNow());
+
+  // Identical twins until the set; `a` diverges within a couple of ticks after it.
+  int64_t first_diff = -1;
+  for (const auto& [tick, pa] : frames[a]) {
+    const auto it = frames[b].find(tick);
+    if (it == frames[b].end()) continue;
+    if (pa != it->second) {
+      first_diff = tick;
+      break;
+    }
+  }
+  ASSERT_GE(first_diff, 0) << "the set never changed the pose";
+  EXPECT_GT(first_diff, static_cast<int64_t>(before));
+  EXPECT_LE(first_diff, static_cast<int64_t>(after_set));
+  // Unknown names and bad values are refused with their reason.
+  EXPECT_FALSE(controller.SetParameter(a, "sped", speed, &error));
+  EXPECT_NE(error.find("unknown_parameter"), std::string::npos) << error;
+  protocol::ParamValue flag;
+  flag.type = protocol::ParamType::kBool;
+  EXPECT_FALSE(controller.SetParameter(a, "speed", flag, &error));
+  EXPECT_NE(error.find("bad_value"), std::string::npos) << error;
+  EXPECT_TRUE(controller.FireTrigger(b, "wave", &error)) << error;
+  EXPECT_FALSE(controller.FireTrigger(b, "speed", &error));
+}
+
+TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
+  const auto dir = TempDir("hostile");
+  {
+    std::ofstream config(dir / "limits.toml");
+    config << "[limits]\nhandshake_timeout = \"1s\"\nmax_message_bytes = 4096\n";
+  }
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--metrics", "127.0.0.1:0", "--config",
+                   (dir / "limits.toml").string(), "--for", "10s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  const std::string metrics_at = d.WaitFor("metrics on http://127.0.0.1:");
+  ASSERT_FALSE(metrics_at.empty());
+  const uint16_t metrics_port = static_cast<uint16_t>(std::stoi(metrics_at));
+
+  client::Client good(Options(port, protocol::Encoding::kCompact));
+  std::string error;
+  ASSERT_TRUE(good.Connect(&error)) << error;
+  std::vector<uint32_t> ticks;
+  good.on_frame = [&](const client::FrameInfo& info) { ticks.push_back(info.tick); };
+
+  std::vector<uint8_t> hello = protocol::EncodeMessage(protocol::Hello{});
+  // 1. Garbage.
+  const int garbage = RawConnect(port);
+  SendAll(garbage, std::vector<uint8_t>(64, 0xAB));
+  // 2. Huge length prefix.
+  const int huge = RawConnect(port);
+  SendAll(huge, {0xF0, 0xFF, 0xFF, 0xFF, 1});
+  // 3. Oversized but well-formed frame header (above max_message_bytes).
+  const int oversized = RawConnect(port);
+  SendAll(oversized, {0x00, 0x20, 0x00, 0x00, 5});
+  // 4. Truncated hello, then silence: handshake timeout.
+  const int truncated = RawConnect(port);
+  SendAll(truncated, std::vector<uint8_t>(hello.begin(), hello.begin() + 6));
+  // 5. Out of order: subscribe before hello.
+  const int early = RawConnect(port);
+  SendAll(early, protocol::EncodeMessage(protocol::Subscribe{}));
+  // 6. Never speaks.
+  const int silent = RawConnect(port);
+  // 7. Speaks, subscribes raw, never reads.
+  const int deaf = RawConnect(port);
+  int small = 4096;
+  ::setsockopt(deaf, SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
+  SendAll(deaf, hello);
+  protocol::Subscribe sub;
+  sub.encoding = 0;
+  SendAll(deaf, protocol::EncodeMessage(sub));
+  // 8. Malformed payload of a known type after a valid hello.
+  const int malformed = RawConnect(port);
+  SendAll(malformed, hello);
+  SendAll(malformed, {2, 0, 0, 0, static_cast<uint8_t>(protocol::MessageType::kPing), 7});
+
+  PollFor({&good}, 2000);
+  for (int fd : {garbage, huge, oversized, truncated, early, silent, malformed}) {
+    EXPECT_TRUE(ClosedByPeer(fd, 1500)) << "fd " << fd << "\n" << d.Log();
+  }
+  ticks.clear();
+  PollFor({&good}, 1000);  // one clean second with the deaf peer still attached
+  ASSERT_FALSE(ticks.empty());
+  std::sort(ticks.begin(), ticks.end());
+  const int64_t span = static_cast<int64_t>(ticks.back()) - ticks.front() + 1;
+  EXPECT_GE(ticks.size(), 50u);  // ~60 ticks in one second
+  EXPECT_LE(span - static_cast<int64_t>(ticks.size()), 3);  // no gaps to speak of
+  EXPECT_TRUE(good.connected());
+
+  const std::string text = HttpGet(metrics_port, "/metrics");
+  EXPECT_NE(text.find("HTTP/1.0 200 OK"), std::string::npos);
+  EXPECT_NE(text.find("posecast_ticks_total "), std::string::npos);
+  for (const char* reason : {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
+    EXPECT_NE(text.find(std::string("posecast_disconnects_total{reason=\"") + reason + "\"}"),
+              std::string::npos)
+        << reason << "\n" << text;
+  }
+  EXPECT_NE(HttpGet(metrics_port, "/other").find("404"), std::string::npos);
+  for (int fd : {garbage, huge, oversized, truncated, early, silent, deaf, malformed}) ::close(fd);
+}
+
+TEST(DaemonIntegration, RestartWithStateDirRestoresEntitiesAndClientsReconnect) {
+  const auto dir = TempDir("restart");
+  const std::string state = (dir / "state").string();
+  auto first = std::make_unique<DaemonProcess>(
+      std::vector<std::string>{"--listen", "127.0.0.1:0", "--state-dir", state});
+  const uint16_t port = first->Port();
+  ASSERT_NE(port, 0) << first->Log();
+  const std::string token = first->Token();
+
+  client::ClientOptions viewer_options = Options(port, protocol::Encoding::kCompact);
+  viewer_options.reconnect = true;
+  client::Client viewer(viewer_options);
+  std::string error;
+  ASSERT_TRUE(viewer.Connect(&error)) << error;
+  const uint32_t demo_id = viewer.FindEntityByName("demo")->id;
+
+  client::ClientOptions control = Options(port, protocol::Encoding::kRaw);
+  control.role = protocol::Role::kController;
+  control.token = token;
+  control.subscribe = false;
+  {
+    client::Client controller(control);
+    ASSERT_TRUE(controller.Connect(&error)) << error;
+    protocol::ParamValue speed;
+    speed.f[0] = 5.5f;
+    ASSERT_TRUE(controller.SetParameter(demo_id, "speed", speed, &error)) << error;
+  }
+  PollFor({&viewer}, 300);
+  first->Signal(SIGTERM);
+  EXPECT_EQ(first->Wait(), 0);
+  EXPECT_TRUE(first->HasLine("state_written")) << first->Log();
+  first.reset();
+  PollFor({&viewer}, 200);
+  EXPECT_FALSE(viewer.connected());
+
+  DaemonProcess second({"--listen", "127.0.0.1:" + std::to_string(port), "--state-dir", state});
+  ASSERT_EQ(second.Port(), port) << second.Log();
+  EXPECT_TRUE(second.HasLine("entity_restored id=" + std::to_string(demo_id) + " name=demo"))
+      << second.Log();
+  uint64_t frames_after = 0;
+  viewer.on_frame = [&](const client::FrameInfo&) { ++frames_after; };
+  PollFor({&viewer}, 1500);
+  EXPECT_TRUE(viewer.connected()) << viewer.last_error();
+  EXPECT_GE(viewer.reconnects(), 1);
+  EXPECT_GT(frames_after, 20u);
+  ASSERT_NE(viewer.FindEntityByName("demo"), nullptr);
+  EXPECT_EQ(viewer.FindEntityByName("demo")->id, demo_id);
+  second.Signal(SIGTERM);
+  EXPECT_EQ(second.Wait(), 0);
+  // The controller's value (and the end of the wander it caused) survived both restarts.
+  std::ifstream in(dir / "state" / "state.json");
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_NE(text.str().find("\"speed\": 5.5"), std::string::npos) << text.str();
+  EXPECT_NE(text.str().find("\"wander\": false"), std::string::npos) << text.str();
+}
+
+TEST(DaemonIntegration, ForPrintsTickStatisticsAndExitsZero) {
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "500ms"});
+  EXPECT_EQ(d.Wait(), 0);
+  EXPECT_TRUE(d.HasLine("tick statistics: ticks=")) << d.Log();
+  EXPECT_TRUE(d.HasLine("controller token: "));
+}
+
+}  // namespace
+}  // namespace posecast

@@ -1,17 +1,6 @@
-# posecast::client — connects to posecastd, negotiates, fetches and caches rig assets by content
-# hash, subscribes, decodes frames into a jitter buffer and interpolates palettes at render time.
-# No animation logic: it only rebuilds palettes from frames.
-file(GLOB POSECAST_CLIENT_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/lib/*.cc")
-add_library(posecast_client STATIC ${POSECAST_CLIENT_SOURCES})
-add_library(posecast::client ALIAS posecast_client)
-posecast_defaults(posecast_client)
-# posecast_default_rig only for its SHA-256 (verifying cached assets).
-target_link_libraries(posecast_client PUBLIC posecast_protocol glm::glm PRIVATE posecast_default_rig)
-
-# CPU reference skinning (posecast_skinning, posecast_mesh_asset) for the viewer and clients.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/skinning/CMakeLists.txt)
-  add_subdirectory(skinning)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/view/CMakeLists.txt)
-  add_subdirectory(view)
-endif()
+# Client side: CPU skinning (skinning/), the client library (lib/), the viewer (view/).
+foreach(sub skinning lib view)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
+    add_subdirectory(${sub})
+  endif()
+endforeach()

@@ -23,8 +23,8 @@ double WrapNormalized(LoopMode loop, double cycles);
 // unwrapped time moves over (from, to] (or exactly `from` when `include_from`), in increasing
 // order. At most `limit` calls; returns the number of crossings found beyond the limit.
 template <class Emit>
-int ForEachCrossing(LoopMode loop, double at, double from, double to, bool include_from,
-                    int limit, Emit&& emit);
+int ForEachCrossing(LoopMode loop, double at, double from, double to, bool include_from, int limit,
+                    Emit&& emit);
 
 }  // namespace posecast::graph
 

@@ -6,8 +6,8 @@
 namespace posecast::graph {
 
 template <class Emit>
-int ForEachCrossing(LoopMode loop, double at, double from, double to, bool include_from,
-                    int limit, Emit&& emit) {
+int ForEachCrossing(LoopMode loop, double at, double from, double to, bool include_from, int limit,
+                    Emit&& emit) {
   auto in_range = [&](double v) { return (v > from || (include_from && v == from)) && v <= to; };
   int emitted = 0, dropped = 0;
   auto offer = [&](double v) {

@@ -7,7 +7,8 @@ namespace {
 // Walk and run: the default character's clips are one two-step cycle each, the left foot
 // landing at 0 and the right at 0.5, and move at speed_mps 1.4 and 4.0 (their glTF extras), so
 // the blend space places them at those speeds and syncs them by the two foot-down markers.
-constexpr std::string_view kDefaultGraph = R"toml(# posecast default graph for the embedded default character.
+constexpr std::string_view kDefaultGraph =
+    R"toml(# posecast default graph for the embedded default character.
 format = "posecast-graph/1"
 rig = "default"
 tick_hz = 60

@@ -9,18 +9,25 @@ namespace posecast::graph {
 
 std::string_view ToString(ValueType type) {
   switch (type) {
-    case ValueType::kFloat: return "float";
-    case ValueType::kInt: return "int";
-    case ValueType::kBool: return "bool";
-    case ValueType::kEnum: return "enum";
-    case ValueType::kVec2: return "vec2";
-    case ValueType::kTrigger: return "trigger";
+    case ValueType::kFloat:
+      return "float";
+    case ValueType::kInt:
+      return "int";
+    case ValueType::kBool:
+      return "bool";
+    case ValueType::kEnum:
+      return "enum";
+    case ValueType::kVec2:
+      return "vec2";
+    case ValueType::kTrigger:
+      return "trigger";
   }
   return "?";
 }
 
 namespace {
-constexpr int kMaxDepth = 48;     // nesting bound, so evaluation recursion is bounded too
+// Nesting bound (each parenthesis level costs ~9), so evaluation recursion is bounded too.
+constexpr int kMaxDepth = 320;
 constexpr int kMaxNodes = 30000;  // node indices are int16
 }  // namespace
 
@@ -116,8 +123,9 @@ class ExpressionParser {
       b = ToFloat(b);
       ta = tb = ValueType::kFloat;
     }
-    if (ta != tb) Fail("branches of '?' have different types " + std::string(ToString(ta)) +
-                       " and " + std::string(ToString(tb)));
+    if (ta != tb)
+      Fail("branches of '?' have different types " + std::string(ToString(ta)) + " and " +
+           std::string(ToString(tb)));
     return Binary(Op::kSelect, ta, cond, a, b);
   }
   int Or(int depth) {
@@ -146,9 +154,9 @@ class ExpressionParser {
   }
   int Compare(int depth) {
     int a = Sum(depth + 1);
-    static constexpr std::pair<std::string_view, Op> kOps[] = {
-        {"==", Op::kEq}, {"!=", Op::kNe}, {"<=", Op::kLe},
-        {">=", Op::kGe}, {"<", Op::kLt},  {">", Op::kGt}};
+    static constexpr std::pair<std::string_view, Op> kOps[] = {{"==", Op::kEq}, {"!=", Op::kNe},
+                                                               {"<=", Op::kLe}, {">=", Op::kGe},
+                                                               {"<", Op::kLt},  {">", Op::kGt}};
     for (const auto& [token, op] : kOps) {
       if (!ok_ || !Accept(token)) continue;
       int b = Sum(depth + 1);
@@ -208,9 +216,12 @@ class ExpressionParser {
     int a = Product(depth + 1);
     while (ok_) {
       Op op;
-      if (Accept("+")) op = Op::kAdd;
-      else if (Accept("-")) op = Op::kSub;
-      else break;
+      if (Accept("+"))
+        op = Op::kAdd;
+      else if (Accept("-"))
+        op = Op::kSub;
+      else
+        break;
       int b = Product(depth + 1);
       a = Arith(op, a, b, op == Op::kAdd ? "+" : "-");
     }
@@ -220,9 +231,12 @@ class ExpressionParser {
     int a = Unary(depth + 1);
     while (ok_) {
       Op op;
-      if (Accept("*")) op = Op::kMul;
-      else if (Accept("/")) op = Op::kDiv;
-      else break;
+      if (Accept("*"))
+        op = Op::kMul;
+      else if (Accept("/"))
+        op = Op::kDiv;
+      else
+        break;
       int b = Unary(depth + 1);
       a = Arith(op, a, b, op == Op::kMul ? "*" : "/");
     }
@@ -269,9 +283,12 @@ class ExpressionParser {
         Fail("'." + name + "' needs a vec2");
         return 0;
       }
-      if (name == "x") a = Binary(Op::kCompX, ValueType::kFloat, a, -1);
-      else if (name == "y") a = Binary(Op::kCompY, ValueType::kFloat, a, -1);
-      else Fail("unknown component '." + name + "' (use .x or .y)");
+      if (name == "x")
+        a = Binary(Op::kCompX, ValueType::kFloat, a, -1);
+      else if (name == "y")
+        a = Binary(Op::kCompY, ValueType::kFloat, a, -1);
+      else
+        Fail("unknown component '." + name + "' (use .x or .y)");
     }
     return a;
   }
@@ -445,8 +462,8 @@ class ExpressionParser {
     };
     if (name == "state_time" || name == "normalized_time") {
       if (!arity(0)) return 0;
-      return Binary(name == "state_time" ? Op::kStateTime : Op::kNormalizedTime,
-                    ValueType::kFloat, -1, -1);
+      return Binary(name == "state_time" ? Op::kStateTime : Op::kNormalizedTime, ValueType::kFloat,
+                    -1, -1);
     }
     if (name == "abs") {
       if (!arity(1) || !numbers()) return 0;
@@ -525,25 +542,34 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
     return r;
   };
   switch (n.op) {
-    case Op::kConst: return n.constant;
-    case Op::kParam: return ctx.params[n.param];
+    case Op::kConst:
+      return n.constant;
+    case Op::kParam:
+      return ctx.params[n.param];
     case Op::kConsume: {
       const uint64_t bit = uint64_t{1} << n.param;
       const bool pending = (ctx.pending_triggers & bit) != 0;
       if (pending && ctx.consumed != nullptr) *ctx.consumed |= bit;
       return boolean(pending);
     }
-    case Op::kStateTime: r.x = static_cast<float>(ctx.state_time); return r;
-    case Op::kNormalizedTime: r.x = static_cast<float>(ctx.normalized_time); return r;
-    case Op::kNot: return boolean(Eval(n.a, ctx).i == 0);
+    case Op::kStateTime:
+      r.x = static_cast<float>(ctx.state_time);
+      return r;
+    case Op::kNormalizedTime:
+      r.x = static_cast<float>(ctx.normalized_time);
+      return r;
+    case Op::kNot:
+      return boolean(Eval(n.a, ctx).i == 0);
     case Op::kNeg: {
       const Value a = Eval(n.a, ctx);
       r.x = -a.x;
       r.y = -a.y;
       return r;
     }
-    case Op::kAnd: return boolean(Eval(n.a, ctx).i != 0 && Eval(n.b, ctx).i != 0);
-    case Op::kOr: return boolean(Eval(n.a, ctx).i != 0 || Eval(n.b, ctx).i != 0);
+    case Op::kAnd:
+      return boolean(Eval(n.a, ctx).i != 0 && Eval(n.b, ctx).i != 0);
+    case Op::kOr:
+      return boolean(Eval(n.a, ctx).i != 0 || Eval(n.b, ctx).i != 0);
     case Op::kAdd:
     case Op::kSub:
     case Op::kMul:
@@ -552,9 +578,18 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
       const Value b = Eval(n.b, ctx);
       const bool vec_b = nodes_[n.b].type == ValueType::kVec2;
       const float bx = b.x, by = vec_b ? b.y : b.x;
-      if (n.op == Op::kAdd) { r.x = a.x + bx; r.y = a.y + by; }
-      if (n.op == Op::kSub) { r.x = a.x - bx; r.y = a.y - by; }
-      if (n.op == Op::kMul) { r.x = a.x * bx; r.y = a.y * by; }
+      if (n.op == Op::kAdd) {
+        r.x = a.x + bx;
+        r.y = a.y + by;
+      }
+      if (n.op == Op::kSub) {
+        r.x = a.x - bx;
+        r.y = a.y - by;
+      }
+      if (n.op == Op::kMul) {
+        r.x = a.x * bx;
+        r.y = a.y * by;
+      }
       if (n.op == Op::kDiv) {  // division by zero gives 0, never inf/NaN into the graph
         r.x = bx == 0.0f ? 0.0f : a.x / bx;
         r.y = by == 0.0f ? 0.0f : a.y / by;
@@ -575,16 +610,25 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
       const bool integral = t != ValueType::kFloat;
       const double av = integral ? a.i : a.x, bv = integral ? b.i : b.x;
       switch (n.op) {
-        case Op::kEq: return boolean(av == bv);
-        case Op::kNe: return boolean(av != bv);
-        case Op::kLt: return boolean(av < bv);
-        case Op::kLe: return boolean(av <= bv);
-        case Op::kGt: return boolean(av > bv);
-        default: return boolean(av >= bv);
+        case Op::kEq:
+          return boolean(av == bv);
+        case Op::kNe:
+          return boolean(av != bv);
+        case Op::kLt:
+          return boolean(av < bv);
+        case Op::kLe:
+          return boolean(av <= bv);
+        case Op::kGt:
+          return boolean(av > bv);
+        default:
+          return boolean(av >= bv);
       }
     }
-    case Op::kSelect: return Eval(n.a, ctx).i != 0 ? Eval(n.b, ctx) : Eval(n.c, ctx);
-    case Op::kAbs: r.x = std::fabs(Eval(n.a, ctx).x); return r;
+    case Op::kSelect:
+      return Eval(n.a, ctx).i != 0 ? Eval(n.b, ctx) : Eval(n.c, ctx);
+    case Op::kAbs:
+      r.x = std::fabs(Eval(n.a, ctx).x);
+      return r;
     case Op::kMin: {
       const float a = Eval(n.a, ctx).x, b = Eval(n.b, ctx).x;
       r.x = b < a ? b : a;
@@ -605,9 +649,15 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
       r.x = std::sqrt(a.x * a.x + a.y * a.y);
       return r;
     }
-    case Op::kCompX: r.x = Eval(n.a, ctx).x; return r;
-    case Op::kCompY: r.x = Eval(n.a, ctx).y; return r;
-    case Op::kToFloat: r.x = static_cast<float>(Eval(n.a, ctx).i); return r;
+    case Op::kCompX:
+      r.x = Eval(n.a, ctx).x;
+      return r;
+    case Op::kCompY:
+      r.x = Eval(n.a, ctx).y;
+      return r;
+    case Op::kToFloat:
+      r.x = static_cast<float>(Eval(n.a, ctx).i);
+      return r;
   }
   return r;
 }

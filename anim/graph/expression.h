@@ -43,17 +43,17 @@ struct ParamSignature {
 struct EvalContext {
   std::span<const Value> params;
   uint64_t pending_triggers = 0;
-  double state_time = 0.0;        // seconds since the current state was entered
-  double normalized_time = 0.0;   // the current state's normalised time (loops count up)
-  uint64_t* consumed = nullptr;   // consume() calls that returned true set their bit here
+  double state_time = 0.0;       // seconds since the current state was entered
+  double normalized_time = 0.0;  // the current state's normalised time (loops count up)
+  uint64_t* consumed = nullptr;  // consume() calls that returned true set their bit here
 };
 
 class Expression {
  public:
   // Compiles `text` against `params`. On failure returns false and sets *error to one line
   // (e.g. "unknown parameter 'sped'"). `used` (one flag per param) is set for every name read.
-  bool Compile(std::string_view text, std::span<const ParamSignature> params,
-               std::string* error, std::vector<bool>* used);
+  bool Compile(std::string_view text, std::span<const ParamSignature> params, std::string* error,
+               std::vector<bool>* used);
 
   // A constant expression (e.g. a layer weight given as a number).
   void SetConstant(float value);
@@ -69,15 +69,40 @@ class Expression {
   float EvaluateNumber(const EvalContext& ctx) const;
 
   enum class Op : uint8_t {
-    kConst, kParam, kConsume, kStateTime, kNormalizedTime, kNot, kNeg, kAnd, kOr, kAdd, kSub,
-    kMul, kDiv, kEq, kNe, kLt, kLe, kGt, kGe, kSelect, kAbs, kMin, kMax, kClamp, kLength,
-    kCompX, kCompY, kToFloat
+    kConst,
+    kParam,
+    kConsume,
+    kStateTime,
+    kNormalizedTime,
+    kNot,
+    kNeg,
+    kAnd,
+    kOr,
+    kAdd,
+    kSub,
+    kMul,
+    kDiv,
+    kEq,
+    kNe,
+    kLt,
+    kLe,
+    kGt,
+    kGe,
+    kSelect,
+    kAbs,
+    kMin,
+    kMax,
+    kClamp,
+    kLength,
+    kCompX,
+    kCompY,
+    kToFloat
   };
   struct Node {
     Op op = Op::kConst;
     ValueType type = ValueType::kFloat;
     int16_t a = -1, b = -1, c = -1;  // child node indices
-    int32_t param = -1;               // kParam / kConsume
+    int32_t param = -1;              // kParam / kConsume
     Value constant;
   };
 

@@ -64,13 +64,13 @@ struct BlendSample {
 
 struct Motion {
   MotionKind kind = MotionKind::kEmpty;
-  int clip = -1;                      // kClip
-  Expression axis;                    // kBlend1D: float; kBlend2D: vec2
-  std::vector<BlendSample> samples;   // kBlend1D: sorted by at[0]
+  int clip = -1;                              // kClip
+  Expression axis;                            // kBlend1D: float; kBlend2D: vec2
+  std::vector<BlendSample> samples;           // kBlend1D: sorted by at[0]
   std::vector<std::array<int, 3>> triangles;  // kBlend2D: Delaunay triangulation of samples
-  bool marker_sync = false;           // every sample's clip has the same number of markers
-  int machine = -1;                   // kMachine
-  bool loops = true;                  // false when every clip is kOnce (normalised time ends)
+  bool marker_sync = false;                   // every sample's clip has the same number of markers
+  int machine = -1;                           // kMachine
+  bool loops = true;  // false when every clip is kOnce (normalised time ends)
 };
 
 struct StateDef {
@@ -84,11 +84,11 @@ enum class Curve : uint8_t { kLinear, kSmoothStep, kEaseIn, kEaseOut };
 enum class Interrupt : uint8_t { kNone, kAny, kHigherPriority };
 
 struct TransitionDef {
-  std::string name;           // "<from>-><to>" unless named
-  std::vector<bool> from;     // per state of the machine
+  std::string name;        // "<from>-><to>" unless named
+  std::vector<bool> from;  // per state of the machine
   bool from_explicit_self = false;
   int to = 0;
-  Expression when;            // empty = true
+  Expression when;                // empty = true
   double exit_normalized = -1.0;  // < 0: none
   double exit_seconds = -1.0;     // < 0: none
   double duration = 0.0;          // seconds
@@ -124,7 +124,7 @@ struct MachineSlotDef {
   // "<layer>:<outer state>/<transition name>" (the prefix only for nested machines).
   std::vector<std::string> state_labels;       // per state
   std::vector<std::string> transition_labels;  // per transition (sorted order)
-  int report_capacity = 1;  // leaf states this slot can report at once
+  int report_capacity = 1;                     // leaf states this slot can report at once
 };
 
 struct GraphDef {

@@ -20,7 +20,8 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
   trigger_age_.assign(kMaxTriggers, 0);
   trigger_ttl_.assign(kMaxTriggers, 1);
   for (const ParamDef& p : g.params) {
-    if (p.signature.type == ValueType::kTrigger) trigger_ttl_[p.signature.trigger_bit] = p.ttl_ticks;
+    if (p.signature.type == ValueType::kTrigger)
+      trigger_ttl_[p.signature.trigger_bit] = p.ttl_ticks;
   }
   machines_.resize(g.machine_slots.size());
   transitions_this_tick_.assign(g.machine_slots.size(), 0);
@@ -33,7 +34,8 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
   }
   size_t most_samples = 1;
   for (const MachineDef& m : g.machines) {
-    for (const StateDef& s : m.states) most_samples = std::max(most_samples, s.motion.samples.size());
+    for (const StateDef& s : m.states)
+      most_samples = std::max(most_samples, s.motion.samples.size());
   }
   blend_weights_.assign(most_samples, 0.0f);
   blend_layers_.resize(most_samples);
@@ -91,8 +93,7 @@ SetStatus GraphInstance::SetParam(int param, Value value) {
     case ValueType::kInt:
       if (p.has_range && (value.i < p.min || value.i > p.max)) {
         status = SetStatus::kClamped;
-        value.i = static_cast<int32_t>(
-            std::clamp(static_cast<float>(value.i), p.min, p.max));
+        value.i = static_cast<int32_t>(std::clamp(static_cast<float>(value.i), p.min, p.max));
       }
       target.i = value.i;
       break;
@@ -225,7 +226,8 @@ int GraphInstance::BlendWeights(const Motion& motion) {
   } else {
     Point2 points[64];
     const size_t count = std::min<size_t>(n, 64);
-    for (size_t i = 0; i < count; ++i) points[i] = {motion.samples[i].at[0], motion.samples[i].at[1]};
+    for (size_t i = 0; i < count; ++i)
+      points[i] = {motion.samples[i].at[0], motion.samples[i].at[1]};
     const Value v = motion.axis.Evaluate(ctx);
     Blend2DWeights(std::span<const Point2>(points, count), motion.triangles, {v.x, v.y}, w);
   }
@@ -319,10 +321,18 @@ void GraphInstance::AdvanceActive(int slot, ActiveState& active, int64_t tick, i
     const TransitionDef& tr = machine.transitions[active.transition];
     double w = u;
     switch (tr.curve) {
-      case Curve::kLinear: w = u; break;
-      case Curve::kSmoothStep: w = u * u * (3.0 - 2.0 * u); break;
-      case Curve::kEaseIn: w = u * u; break;
-      case Curve::kEaseOut: w = 1.0 - (1.0 - u) * (1.0 - u); break;
+      case Curve::kLinear:
+        w = u;
+        break;
+      case Curve::kSmoothStep:
+        w = u * u * (3.0 - 2.0 * u);
+        break;
+      case Curve::kEaseIn:
+        w = u * u;
+        break;
+      case Curve::kEaseOut:
+        w = 1.0 - (1.0 - u) * (1.0 - u);
+        break;
     }
     active.fade_weight = u >= 1.0 ? 1.0f : static_cast<float>(w);
   }
@@ -393,27 +403,27 @@ void GraphInstance::EmitEvents(int slot, const ActiveState& active, double from_
   const uint32_t layer = static_cast<uint32_t>(g.machine_slots[slot].layer);
   for (const EventDef& event : clip.events) {
     const int room = static_cast<int>(events_.size() - num_events_);
-    dropped_events_ += ForEachCrossing(clip.loop, event.at, from, to, include_from, room,
-                                       [&](double cycles) {
-      double f = 1.0;
-      if (span > 0.0) {
-        const double p = ClipCyclesToPhase(clip, marker_sync, cycles - clip.cycle_offset);
-        f = std::clamp((p - from_phase) / span, 0.0, 1.0);
-      }
-      if (include_from) f = 0.0;
-      double at = static_cast<double>(tick - ticks) + f * ticks + (include_from ? ticks : 0);
-      // Crossings that land on a tick boundary up to accumulated rounding belong to that tick.
-      if (std::fabs(at - std::round(at)) < 1e-9) at = std::round(at);
-      GraphEvent& e = events_[num_events_++];
-      e.name = &event.name;
-      e.tick = static_cast<int64_t>(std::floor(at));
-      e.sub_tick = static_cast<float>(at - std::floor(at));
-      if (e.sub_tick >= 1.0f) {  // float rounding of a fraction just below 1
-        e.sub_tick = 0.0f;
-        ++e.tick;
-      }
-      e.source = layer << 20 | static_cast<uint32_t>(event.source & 0xFFFFF);
-    });
+    dropped_events_ +=
+        ForEachCrossing(clip.loop, event.at, from, to, include_from, room, [&](double cycles) {
+          double f = 1.0;
+          if (span > 0.0) {
+            const double p = ClipCyclesToPhase(clip, marker_sync, cycles - clip.cycle_offset);
+            f = std::clamp((p - from_phase) / span, 0.0, 1.0);
+          }
+          if (include_from) f = 0.0;
+          double at = static_cast<double>(tick - ticks) + f * ticks + (include_from ? ticks : 0);
+          // Crossings that land on a tick boundary up to accumulated rounding belong to that tick.
+          if (std::fabs(at - std::round(at)) < 1e-9) at = std::round(at);
+          GraphEvent& e = events_[num_events_++];
+          e.name = &event.name;
+          e.tick = static_cast<int64_t>(std::floor(at));
+          e.sub_tick = static_cast<float>(at - std::floor(at));
+          if (e.sub_tick >= 1.0f) {  // float rounding of a fraction just below 1
+            e.sub_tick = 0.0f;
+            ++e.tick;
+          }
+          e.source = layer << 20 | static_cast<uint32_t>(event.source & 0xFFFFF);
+        });
   }
 }
 

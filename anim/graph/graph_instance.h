@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "anim/graph/graph_def.h"
 #include "anim/blending_job.h"
+#include "anim/graph/graph_def.h"
 #include "anim/sampling_job.h"
 #include "anim/transform.h"
 
@@ -20,9 +20,9 @@ namespace posecast::graph {
 // over everything below it.
 struct ActiveState {
   int16_t state = 0;
-  int16_t transition = -1;   // sorted transition index that entered it (-1: entry state)
-  double elapsed = 0.0;      // seconds since entered (state_time())
-  double phase = 0.0;        // unwrapped normalised time (normalized_time())
+  int16_t transition = -1;  // sorted transition index that entered it (-1: entry state)
+  double elapsed = 0.0;     // seconds since entered (state_time())
+  double phase = 0.0;       // unwrapped normalised time (normalized_time())
   double fade_elapsed = 0.0;
   double fade_duration = 0.0;
   float fade_weight = 1.0f;  // curve(fade_elapsed / fade_duration)
@@ -78,9 +78,7 @@ class GraphInstance {
   std::span<const GraphEvent> events() const { return {events_.data(), num_events_}; }
   int dropped_events() const { return dropped_events_; }
   std::span<const std::string* const> started() const { return {started_.data(), num_started_}; }
-  std::span<const std::string* const> finished() const {
-    return {finished_.data(), num_finished_};
-  }
+  std::span<const std::string* const> finished() const { return {finished_.data(), num_finished_}; }
   LayerReport layer_report(int layer) const;
   const Value& param_value(int param) const { return values_[param]; }
   bool trigger_pending(int param) const;
@@ -104,8 +102,8 @@ class GraphInstance {
   void EvaluateMachinePose(int slot, std::span<const anim::Transform> underlay,
                            std::span<anim::Transform> out, int scratch);
   void EvaluateStatePose(int slot, const ActiveState& active,
-                         std::span<const anim::Transform> underlay,
-                         std::span<anim::Transform> out, int scratch);
+                         std::span<const anim::Transform> underlay, std::span<anim::Transform> out,
+                         int scratch);
   void SampleClip(int clip, double cycles, std::span<anim::Transform> out);
   int BlendWeights(const Motion& motion);
   void ReportMachine(int slot, float weight, int layer);
@@ -125,7 +123,7 @@ class GraphInstance {
   std::vector<MachineState> machines_;
   std::vector<int> transitions_this_tick_;  // per machine slot
 
-  std::vector<anim::Transform> pose_pool_;  // graph.pose_buffers poses
+  std::vector<anim::Transform> pose_pool_;       // graph.pose_buffers poses
   std::vector<anim::SamplingContext> sampling_;  // per ClipDef
   std::vector<float> blend_weights_;
   std::vector<anim::BlendLayer> blend_layers_;  // blend-space inputs
@@ -138,7 +136,7 @@ class GraphInstance {
   std::vector<const std::string*> started_, finished_;
   size_t num_started_ = 0, num_finished_ = 0;
   std::vector<float> layer_weights_;
-  std::vector<ReportedState> reported_;       // all layers, fixed ranges
+  std::vector<ReportedState> reported_;  // all layers, fixed ranges
   std::vector<size_t> report_begin_, report_count_;
 };
 

@@ -119,8 +119,8 @@ void Loader::ReadParams(const toml::table& root) {
 
 void Loader::ReadParamBody(const toml::table& t, const std::string& where, ParamDef& param) {
   const ValueType type = param.signature.type;
-  const bool numeric = type == ValueType::kFloat || type == ValueType::kInt ||
-                       type == ValueType::kVec2;
+  const bool numeric =
+      type == ValueType::kFloat || type == ValueType::kInt || type == ValueType::kVec2;
   auto forbid = [&](std::string_view key, bool allowed) {
     if (!allowed && t.get(key) != nullptr) {
       problems_.Add(Join(where, key),
@@ -310,8 +310,8 @@ void Loader::ReadClipBody(const toml::table& t, const std::string& where, ClipDe
   } else if (index) {
     if (*index != std::floor(*index) || *index >= static_cast<double>(rig_clips.size())) {
       problems_.Add(Join(where, "index"), "unknown clip index " + FormatNumber(*index) +
-                                              " (the rig has " +
-                                              std::to_string(rig_clips.size()) + ")");
+                                              " (the rig has " + std::to_string(rig_clips.size()) +
+                                              ")");
     } else {
       clip.rig_clip = static_cast<int>(*index);
     }
@@ -330,10 +330,14 @@ void Loader::ReadClipBody(const toml::table& t, const std::string& where, ClipDe
     clip.speed = static_cast<float>(*speed);
   }
   if (auto loop = ReadString(t, "loop", where, problems_, false)) {
-    if (*loop == "once") clip.loop = LoopMode::kOnce;
-    else if (*loop == "repeat") clip.loop = LoopMode::kRepeat;
-    else if (*loop == "pingpong") clip.loop = LoopMode::kPingPong;
-    else problems_.Add(Join(where, "loop"), "unknown loop '" + *loop + "' (once, repeat, pingpong)");
+    if (*loop == "once")
+      clip.loop = LoopMode::kOnce;
+    else if (*loop == "repeat")
+      clip.loop = LoopMode::kRepeat;
+    else if (*loop == "pingpong")
+      clip.loop = LoopMode::kPingPong;
+    else
+      problems_.Add(Join(where, "loop"), "unknown loop '" + *loop + "' (once, repeat, pingpong)");
   }
   if (auto offset = ReadNumber(t, "cycle_offset", where, problems_, false, 0, 0.999999)) {
     clip.cycle_offset = *offset;

@@ -26,7 +26,6 @@ bool ReadRigName(std::string_view text, std::string_view label, std::string* rig
 
 // Parses, validates and binds `text` against `rig` (which must outlive nothing: it is shared).
 // Never throws; a null rig is reported as a problem.
-LoadResult LoadGraph(std::string_view text, std::string_view label,
-                     std::shared_ptr<const Rig> rig);
+LoadResult LoadGraph(std::string_view text, std::string_view label, std::shared_ptr<const Rig> rig);
 
 }  // namespace posecast::graph

@@ -133,8 +133,8 @@ void GraphInstance::EvaluatePose() {
       const anim::Transform& r = rest[s];
       a.translation += (p.translation - r.translation) * w;
       const glm::quat delta = glm::conjugate(r.rotation) * p.rotation;
-      a.rotation = glm::normalize(
-          a.rotation * anim::SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta, w));
+      a.rotation = glm::normalize(a.rotation *
+                                  anim::SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta, w));
       for (int c = 0; c < 3; ++c) {
         const float d = r.scale[c] != 0.0f ? p.scale[c] / r.scale[c] : 1.0f;
         a.scale[c] *= 1.0f + (d - 1.0f) * w;
@@ -190,8 +190,8 @@ void GraphInstance::ReportMachine(int slot, float weight, int layer) {
 LayerReport GraphInstance::layer_report(int layer) const {
   LayerReport report;
   report.weight = layer_weights_[layer];
-  report.states = std::span<const ReportedState>(reported_.data() + report_begin_[layer],
-                                                 report_count_[layer]);
+  report.states =
+      std::span<const ReportedState>(reported_.data() + report_begin_[layer], report_count_[layer]);
   return report;
 }
 

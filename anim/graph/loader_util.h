@@ -1,6 +1,8 @@
 // Internal to the graph loader: typed reads of TOML nodes that report a problem with its place.
 #pragma once
 
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -8,8 +10,6 @@
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <toml++/toml.h>
 
 namespace posecast::graph::internal {
 
@@ -71,8 +71,8 @@ inline std::optional<double> NodeNumber(const toml::node& node) {
 
 // A finite number (integer or float) within [lo, hi].
 inline std::optional<double> ReadNumber(const toml::table& t, std::string_view key,
-                                        std::string_view where, Problems& problems,
-                                        bool required, double lo, double hi) {
+                                        std::string_view where, Problems& problems, bool required,
+                                        double lo, double hi) {
   const toml::node* node = t.get(key);
   if (node == nullptr) {
     if (required) problems.Add(Join(where, key), "missing (a number)");
@@ -84,8 +84,8 @@ inline std::optional<double> ReadNumber(const toml::table& t, std::string_view k
     return std::nullopt;
   }
   if (*v < lo || *v > hi) {
-    problems.Add(Join(where, key), "out of range [" + FormatNumber(lo) + ", " +
-                                       FormatNumber(hi) + "]: " + FormatNumber(*v));
+    problems.Add(Join(where, key), "out of range [" + FormatNumber(lo) + ", " + FormatNumber(hi) +
+                                       "]: " + FormatNumber(*v));
     return std::nullopt;
   }
   return v;

@@ -50,8 +50,10 @@ void Loader::ReadMachineStates(const toml::table& t, int machine, const std::str
       if (const toml::node* tags = s->get("tags")) {
         const toml::array* a = tags->as_array();
         for (size_t i = 0; a != nullptr && i < a->size(); ++i) {
-          if (const auto* tag = a->get(i)->as_string()) state.tags.push_back(tag->get());
-          else problems_.Add(Index(Join(at, "tags"), i), "must be a string");
+          if (const auto* tag = a->get(i)->as_string())
+            state.tags.push_back(tag->get());
+          else
+            problems_.Add(Index(Join(at, "tags"), i), "must be a string");
         }
         if (a == nullptr) problems_.Add(Join(at, "tags"), "must be an array of strings");
       }
@@ -131,8 +133,8 @@ void Loader::ReadBlendSpace(const toml::table& t, const std::string& where, bool
     return;
   }
   if (samples->size() > static_cast<size_t>(anim::kMaxBlendLayers)) {
-    problems_.Add(Join(where, "samples"), "more than " + std::to_string(anim::kMaxBlendLayers) +
-                                              " samples");
+    problems_.Add(Join(where, "samples"),
+                  "more than " + std::to_string(anim::kMaxBlendLayers) + " samples");
     return;
   }
   bool ok = true;
@@ -196,8 +198,8 @@ void Loader::ReadBlendSpace(const toml::table& t, const std::string& where, bool
                      [](const BlendSample& a, const BlendSample& b) { return a.at[0] < b.at[0]; });
     for (size_t i = 1; i < motion.samples.size(); ++i) {
       if (motion.samples[i].at[0] == motion.samples[i - 1].at[0]) {
-        problems_.Add(Join(where, "samples"), "two samples at the same position " +
-                                                  FormatNumber(motion.samples[i].at[0]));
+        problems_.Add(Join(where, "samples"),
+                      "two samples at the same position " + FormatNumber(motion.samples[i].at[0]));
       }
     }
     return;
@@ -241,10 +243,9 @@ void Loader::ReadTransitions(const toml::table& t, int machine, const std::strin
       m.transitions.push_back(std::move(transition));
     }
   }
-  std::stable_sort(m.transitions.begin(), m.transitions.end(),
-                   [](const TransitionDef& a, const TransitionDef& b) {
-                     return a.priority > b.priority;
-                   });
+  std::stable_sort(
+      m.transitions.begin(), m.transitions.end(),
+      [](const TransitionDef& a, const TransitionDef& b) { return a.priority > b.priority; });
   CheckReachable(machine, where);
 }
 
@@ -272,7 +273,8 @@ void Loader::ReadTransition(const toml::table& t, int machine, const std::string
   std::string from_text;
   if (const toml::node* from = t.get("from")) {
     if (const auto* s = from->as_string()) from_text = s->get();
-    if (const auto* a = from->as_array(); a != nullptr && a->size() == 1 && a->get(0)->is_string()) {
+    if (const auto* a = from->as_array();
+        a != nullptr && a->size() == 1 && a->get(0)->is_string()) {
       from_text = a->get(0)->as_string()->get();
     }
     ResolveFrom(*from, machine, Join(where, "from"), tr);
@@ -305,19 +307,28 @@ void Loader::ReadTransition(const toml::table& t, int machine, const std::string
     tr.duration = *d;
   }
   if (auto curve = ReadString(t, "curve", where, problems_, false)) {
-    if (*curve == "linear") tr.curve = Curve::kLinear;
-    else if (*curve == "smoothstep") tr.curve = Curve::kSmoothStep;
-    else if (*curve == "ease_in") tr.curve = Curve::kEaseIn;
-    else if (*curve == "ease_out") tr.curve = Curve::kEaseOut;
-    else problems_.Add(Join(where, "curve"),
-                       "unknown curve '" + *curve + "' (linear, smoothstep, ease_in, ease_out)");
+    if (*curve == "linear")
+      tr.curve = Curve::kLinear;
+    else if (*curve == "smoothstep")
+      tr.curve = Curve::kSmoothStep;
+    else if (*curve == "ease_in")
+      tr.curve = Curve::kEaseIn;
+    else if (*curve == "ease_out")
+      tr.curve = Curve::kEaseOut;
+    else
+      problems_.Add(Join(where, "curve"),
+                    "unknown curve '" + *curve + "' (linear, smoothstep, ease_in, ease_out)");
   }
   if (auto policy = ReadString(t, "interrupt", where, problems_, false)) {
-    if (*policy == "none") tr.interrupt = Interrupt::kNone;
-    else if (*policy == "any") tr.interrupt = Interrupt::kAny;
-    else if (*policy == "higher_priority") tr.interrupt = Interrupt::kHigherPriority;
-    else problems_.Add(Join(where, "interrupt"),
-                       "unknown policy '" + *policy + "' (none, any, higher_priority)");
+    if (*policy == "none")
+      tr.interrupt = Interrupt::kNone;
+    else if (*policy == "any")
+      tr.interrupt = Interrupt::kAny;
+    else if (*policy == "higher_priority")
+      tr.interrupt = Interrupt::kHigherPriority;
+    else
+      problems_.Add(Join(where, "interrupt"),
+                    "unknown policy '" + *policy + "' (none, any, higher_priority)");
   }
   if (auto p = ReadNumber(t, "priority", where, problems_, false, -1000000, 1000000)) {
     tr.priority = static_cast<int>(*p);
@@ -333,8 +344,10 @@ bool Loader::ResolveFrom(const toml::node& node, int machine, const std::string&
     names.push_back(s->get());
   } else if (const toml::array* a = node.as_array()) {
     for (size_t i = 0; i < a->size(); ++i) {
-      if (const auto* s = a->get(i)->as_string()) names.push_back(s->get());
-      else problems_.Add(Index(where, i), "must be a string");
+      if (const auto* s = a->get(i)->as_string())
+        names.push_back(s->get());
+      else
+        problems_.Add(Index(where, i), "must be a string");
     }
   } else {
     problems_.Add(where, "must be a state, [states], \"@tag\" or \"*\"");
@@ -378,8 +391,8 @@ void Loader::CheckExitTime(const TransitionDef& tr, int machine, const std::stri
     if (motion.loops) continue;
     if (tr.exit_normalized > 1.0) {
       problems_.Add(Join(where, "exit_time_normalized"),
-                    FormatNumber(tr.exit_normalized) + " is past the end of state '" +
-                        state.name + "' (its motion does not loop)");
+                    FormatNumber(tr.exit_normalized) + " is past the end of state '" + state.name +
+                        "' (its motion does not loop)");
     }
     if (tr.exit_seconds >= 0 && motion.kind == MotionKind::kClip) {
       const ClipDef& clip = def_->clips[motion.clip];
@@ -442,18 +455,24 @@ void Loader::ReadLayers(const toml::table& root) {
     layer.machine = -1;
     if (auto machine = ReadString(*t, "machine", where, problems_, true)) {
       layer.machine = FindMachine(*machine);
-      if (layer.machine < 0) problems_.Add(Join(where, "machine"), "unknown machine '" + *machine + "'");
+      if (layer.machine < 0)
+        problems_.Add(Join(where, "machine"), "unknown machine '" + *machine + "'");
     }
     if (auto blend = ReadString(*t, "blend", where, problems_, false)) {
-      if (*blend == "additive") layer.additive = true;
-      else if (*blend != "override") problems_.Add(Join(where, "blend"), "must be override or additive");
+      if (*blend == "additive")
+        layer.additive = true;
+      else if (*blend != "override")
+        problems_.Add(Join(where, "blend"), "must be override or additive");
     }
-    if (i == 0 && layer.additive) problems_.Add(Join(where, "blend"), "the first layer cannot be additive");
+    if (i == 0 && layer.additive)
+      problems_.Add(Join(where, "blend"), "the first layer cannot be additive");
     layer.weight.SetConstant(1.0f);
     if (const toml::node* weight = t->get("weight")) {
       if (auto x = NodeNumber(*weight)) {
-        if (!(*x >= 0.0 && *x <= 1.0)) problems_.Add(Join(where, "weight"), "must be in [0, 1]");
-        else layer.weight.SetConstant(static_cast<float>(*x));
+        if (!(*x >= 0.0 && *x <= 1.0))
+          problems_.Add(Join(where, "weight"), "must be in [0, 1]");
+        else
+          layer.weight.SetConstant(static_cast<float>(*x));
       } else if (const auto* s = weight->as_string()) {
         if (CompileExpression(s->get(), Join(where, "weight"), layer.weight) &&
             layer.weight.type() != ValueType::kFloat && layer.weight.type() != ValueType::kInt) {
@@ -466,8 +485,10 @@ void Loader::ReadLayers(const toml::table& root) {
     }
     if (auto mask = ReadString(*t, "mask", where, problems_, false)) {
       auto it = masks_.find(*mask);
-      if (it == masks_.end()) problems_.Add(Join(where, "mask"), "unknown mask '" + *mask + "'");
-      else layer.mask = it->second;
+      if (it == masks_.end())
+        problems_.Add(Join(where, "mask"), "unknown mask '" + *mask + "'");
+      else
+        layer.mask = it->second;
     }
     def_->layers.push_back(std::move(layer));
   }
@@ -503,9 +524,9 @@ int Loader::AddMachineSlot(int machine, int parent, int layer, const std::string
   const MachineDef& m = def_->machines[machine];
   for (size_t s = 0; s < m.states.size(); ++s) {
     if (m.states[s].motion.kind != MotionKind::kMachine) continue;
-    const int child = AddMachineSlot(
-        m.states[s].motion.machine, slot, layer, prefix + m.states[s].name + "/", path,
-        "machines." + m.name + ".states." + m.states[s].name + ".machine");
+    const int child =
+        AddMachineSlot(m.states[s].motion.machine, slot, layer, prefix + m.states[s].name + "/",
+                       path, "machines." + m.name + ".states." + m.states[s].name + ".machine");
     if (child < 0) break;
     def_->machine_slots[slot].child_slot[s] = child;
   }
@@ -522,6 +543,7 @@ int Loader::AddMachineSlot(int machine, int parent, int layer, const std::string
 // Scratch poses needed to evaluate a machine: one for the crossfade input, plus the most any of
 // its states needs (blend spaces sample each clip into its own buffer).
 int Loader::PoseBuffersFor(int machine, int depth) const {
+  // Only called once the slot tree was built without a cycle, so depth is bounded by it.
   if (depth > kMaxMachineSlots) return 0;
   int most = 0;
   for (const StateDef& s : def_->machines[machine].states) {
@@ -546,7 +568,10 @@ void Loader::BuildMachineSlots() {
                                     Index("layers", i) + ".machine");
     def_->layer_slot.push_back(slot);
     if (slot < 0) return;
-    most = std::max(most, PoseBuffersFor(def_->layers[i].machine, 0));
+  }
+  if (!problems_.empty()) return;  // a nesting cycle would make the walk below unbounded
+  for (const LayerDef& layer : def_->layers) {
+    most = std::max(most, PoseBuffersFor(layer.machine, 0));
   }
   // The accumulated output and the current layer's pose, plus the deepest machine's scratch.
   def_->pose_buffers = 2 + most;
@@ -555,8 +580,9 @@ void Loader::BuildMachineSlots() {
 void Loader::CheckUnused() {
   for (size_t i = 0; i < param_used_.size(); ++i) {
     if (!param_used_[i]) {
-      problems_.Add(Join("params", def_->params[i].signature.name),
-                    "parameter '" + def_->params[i].signature.name + "' is declared but never used");
+      problems_.Add(
+          Join("params", def_->params[i].signature.name),
+          "parameter '" + def_->params[i].signature.name + "' is declared but never used");
     }
   }
   for (size_t i = 0; i < machine_used_.size(); ++i) {

@@ -5,10 +5,9 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
@@ -51,7 +50,7 @@ int RunCheck(Args args) {
   for (const std::string& problem : result.problems) std::printf("%s\n", problem.c_str());
   if (result.graph == nullptr) return 1;
   std::printf("%s: ok\n", args[0] == "default" ? "default.graph.toml"
-                                                : std::filesystem::path(args[0]).filename().c_str());
+                                               : std::filesystem::path(args[0]).filename().c_str());
   return 0;
 }
 
@@ -151,8 +150,8 @@ void ApplyInput(const InputLine& input, graph::GraphInstance& instance) {
         break;
       }
       case graph::ValueType::kVec2:
-        typed = value.is_array() && value.size() == 2 && value[0].is_number() &&
-                value[1].is_number();
+        typed =
+            value.is_array() && value.size() == 2 && value[0].is_number() && value[1].is_number();
         if (typed) {
           v.x = value[0].get<float>();
           v.y = value[1].get<float>();
@@ -228,8 +227,7 @@ int RunRun(Args args) {
       char* end = nullptr;
       ticks = std::strtoll(text.c_str(), &end, 10);
       if (end == text.c_str() || *end != '\0' || ticks < 0 || ticks > 100000000) {
-        std::fprintf(stderr, "posecast graph run: --ticks needs a count, got '%s'\n",
-                     text.c_str());
+        std::fprintf(stderr, "posecast graph run: --ticks needs a count, got '%s'\n", text.c_str());
         return 2;
       }
     } else {
@@ -241,7 +239,8 @@ int RunRun(Args args) {
   if (!inputs_path.empty() && !ReadInputs(std::string(inputs_path), &inputs)) return 1;
   const LoadResult result = LoadNamedGraph(args[0], rig);
   if (result.graph == nullptr) {
-    for (const std::string& problem : result.problems) std::fprintf(stderr, "%s\n", problem.c_str());
+    for (const std::string& problem : result.problems)
+      std::fprintf(stderr, "%s\n", problem.c_str());
     return 1;
   }
   graph::GraphInstance instance(result.graph);

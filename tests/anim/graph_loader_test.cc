@@ -95,53 +95,65 @@ TEST(GraphLoad, ReportsEveryProblemAtOnceWithItsPlace) {
   EXPECT_TRUE(Has(p, "bad.graph.toml: masks.upper.include[0]: unknown joint 'spline'")) << all;
   EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[2].when: unknown parameter 'sped'"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[1].when: must be a bool "
-                     "expression, got float"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.loco.transitions[1].when: must be a bool "
+                  "expression, got float"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.states.island: unreachable from entry state "
-                     "'idle'"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.loco.states.island: unreachable from entry state "
+                  "'idle'"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.states.ghost: unreachable from entry state "
-                     "'idle'"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.loco.states.ghost: unreachable from entry state "
+                  "'idle'"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[3].exit_time_normalized: 1.5 is "
-                     "past the end of state 'idle' (its motion does not loop)"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.loco.transitions[3].exit_time_normalized: 1.5 is "
+                  "past the end of state 'idle' (its motion does not loop)"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[4].exit_time_seconds: 2 s is "
-                     "past the end of clip 'a' (1 s at this speed)"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.loco.transitions[4].exit_time_seconds: 2 s is "
+                  "past the end of clip 'a' (1 s at this speed)"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[4].exit_time: unknown key"))
+  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.loco.transitions[4].exit_time: unknown key")) << all;
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: params.unused_one: parameter 'unused_one' is declared but "
+                  "never used"))
       << all;
-  EXPECT_TRUE(Has(p, "bad.graph.toml: params.unused_one: parameter 'unused_one' is declared but "
-                     "never used"))
-      << all;
-  EXPECT_FALSE(Has(p, "bad.graph.toml: params.speed: parameter 'speed' is declared but never "
-                      "used"))
+  EXPECT_FALSE(Has(p,
+                   "bad.graph.toml: params.speed: parameter 'speed' is declared but never "
+                   "used"))
       << all;
 }
 
 TEST(GraphLoad, StructuralProblems) {
   auto p = Problems("rig = \"test\"\n[[layers]]\nname = \"x\"\nmachine = \"none\"\n");
   EXPECT_TRUE(Has(p, "bad.graph.toml: layers[0].machine: unknown machine 'none'")) << Dump(p);
-  p = Problems("rig = \"test\"\ntick_hz = 500\n[[layers]]\nname = \"x\"\nmachine = \"m\"\n"
-               "[machines.m]\nentry = \"s\"\n[machines.m.states.s]\nmachine = \"m\"\n");
+  p = Problems(
+      "rig = \"test\"\ntick_hz = 500\n[[layers]]\nname = \"x\"\nmachine = \"m\"\n"
+      "[machines.m]\nentry = \"s\"\n[machines.m.states.s]\nmachine = \"m\"\n");
   EXPECT_TRUE(Has(p, "bad.graph.toml: tick_hz: out of range [10, 240]: 500")) << Dump(p);
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.m.states.s.machine: machines nest in a cycle: "
-                     "m -> m"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.m.states.s.machine: machines nest in a cycle: "
+                  "m -> m"))
       << Dump(p);
-  p = Problems("rig = \"test\"\n[clips.a]\nsource = \"a\"\n[[layers]]\nname = \"x\"\n"
-               "machine = \"m\"\n[machines.m]\nentry = \"s\"\n[machines.m.states.s]\n"
-               "blend2d = { by = \"1.0\", samples = [{ clip = \"a\", at = [0, 0] }, "
-               "{ clip = \"a\", at = [1, 1] }, { clip = \"a\", at = [2, 2] }] }\n"
-               "[machines.unused]\nentry = \"t\"\n[machines.unused.states.t]\n");
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.m.states.s.blend2d.by: must be a vec2 expression, "
-                     "got float"))
+  p = Problems(
+      "rig = \"test\"\n[clips.a]\nsource = \"a\"\n[[layers]]\nname = \"x\"\n"
+      "machine = \"m\"\n[machines.m]\nentry = \"s\"\n[machines.m.states.s]\n"
+      "blend2d = { by = \"1.0\", samples = [{ clip = \"a\", at = [0, 0] }, "
+      "{ clip = \"a\", at = [1, 1] }, { clip = \"a\", at = [2, 2] }] }\n"
+      "[machines.unused]\nentry = \"t\"\n[machines.unused.states.t]\n");
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.m.states.s.blend2d.by: must be a vec2 expression, "
+                  "got float"))
       << Dump(p);
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.m.states.s.blend2d.samples: all samples are "
-                     "collinear: no triangle to blend on"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.m.states.s.blend2d.samples: all samples are "
+                  "collinear: no triangle to blend on"))
       << Dump(p);
-  EXPECT_TRUE(Has(p, "bad.graph.toml: machines.unused: machine 'unused' is not used by any layer "
-                     "or state"))
+  EXPECT_TRUE(Has(p,
+                  "bad.graph.toml: machines.unused: machine 'unused' is not used by any layer "
+                  "or state"))
       << Dump(p);
   p = Problems("rig = \"test\"\n[[layers]\n");
   ASSERT_EQ(p.size(), 1u);

@@ -125,9 +125,9 @@ TEST(GraphTransition, InterruptionBlendsFromTheLiveOutput) {
   const float lower = 0.8f, upper = 0.2f;
   EXPECT_NEAR(StateWeight(instance, 0, "move"), lower * (1 - upper), 1e-6);
   EXPECT_NEAR(StateWeight(instance, 0, "idle"), (1 - lower) * (1 - upper) + upper, 1e-6);
-  const float a_old = 0.4f * 0.4f;                 // first idle, 0.4 s into clip a
-  const float b = 0.8f * 0.4f / 2.0f;              // move, 0.4 s into clip b
-  const float a_new = 0.4f * 0.1f;                 // second idle, 0.1 s into clip a
+  const float a_old = 0.4f * 0.4f;     // first idle, 0.4 s into clip a
+  const float b = 0.8f * 0.4f / 2.0f;  // move, 0.4 s into clip b
+  const float a_new = 0.4f * 0.1f;     // second idle, 0.1 s into clip a
   const float below = (1 - lower) * a_old + lower * b;
   EXPECT_NEAR(SpineAngle(instance), (1 - upper) * below + upper * a_new, 1e-5);
 }
@@ -239,7 +239,7 @@ TEST(GraphEvents, SkippedTicksKeepExactTimes) {
   auto graph = LoadTestGraph(kEvents);
   ASSERT_NE(graph, nullptr);
   GraphInstance instance(graph);
-  instance.Tick();  // tick 0
+  instance.Tick();       // tick 0
   instance.Advance(25);  // straight to tick 25: crossings at 0.25, 1.0, 1.25, 2.0, 2.25 s
   EXPECT_EQ(instance.tick(), 25);
   std::vector<Seen> seen;

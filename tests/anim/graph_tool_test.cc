@@ -5,11 +5,10 @@
 #include <cinttypes>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
@@ -26,8 +25,8 @@ struct RunResult {
 };
 
 std::filesystem::path TempDir() {
-  auto dir = std::filesystem::temp_directory_path() / ("posecast_graph_tool_" +
-                                                       std::to_string(::getpid()));
+  auto dir = std::filesystem::temp_directory_path() /
+             ("posecast_graph_tool_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   return dir;
 }
@@ -110,8 +109,8 @@ TEST(GraphTool, RunPrintsExactlyOneJsonLinePerTick) {
     const auto j = nlohmann::ordered_json::parse(r.lines[k]);
     std::vector<std::string> keys;
     for (const auto& [key, value] : j.items()) keys.push_back(key);
-    ASSERT_EQ(keys, (std::vector<std::string>{"tick", "layers", "transitions", "events",
-                                              "pose_hash"}));
+    ASSERT_EQ(keys,
+              (std::vector<std::string>{"tick", "layers", "transitions", "events", "pose_hash"}));
     EXPECT_EQ(j["tick"].get<size_t>(), k);
     ASSERT_EQ(j["layers"].size(), 2u);
     EXPECT_EQ(j["layers"][0]["name"], "base");

@@ -16,16 +16,17 @@ using posecast::graph::GraphDef;
 using posecast::graph::GraphInstance;
 
 std::shared_ptr<const GraphDef> LoadDefault() {
-  static const auto graph = posecast::graph::LoadGraphWithRig(
-      posecast::graph::DefaultGraphToml(), "default.graph.toml", ".", "").graph;
+  static const auto graph = posecast::graph::LoadGraphWithRig(posecast::graph::DefaultGraphToml(),
+                                                              "default.graph.toml", ".", "")
+                                .graph;
   return graph;
 }
 
 std::shared_ptr<const GraphDef> LoadFox() {
-  static const auto graph =
-      posecast::graph::LoadGraphFile(std::string(POSECAST_SOURCE_DIR) + "/tests/graphs/fox.graph.toml",
-                                     std::string(POSECAST_SHARED_DIR) + "/assets/Fox.glb")
-          .graph;
+  static const auto graph = posecast::graph::LoadGraphFile(
+                                std::string(POSECAST_SOURCE_DIR) + "/tests/graphs/fox.graph.toml",
+                                std::string(POSECAST_SHARED_DIR) + "/assets/Fox.glb")
+                                .graph;
   return graph;
 }
 
@@ -74,9 +75,9 @@ void RunGraph(benchmark::State& state, const std::shared_ptr<const GraphDef>& gr
     }
     benchmark::DoNotOptimize(instances[0].palette().data());
   }
-  state.counters["ns_per_instance_tick"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * static_cast<double>(count),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_instance_tick"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * static_cast<double>(count),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["joints"] = graph->rig->skeleton.num_joints();
 }
 

@@ -16,7 +16,7 @@ RUN apt-get update -qq \
       libgl1-mesa-dri libopengl0 libglfw3 zlib1g libhidapi-hidraw0 libusb-1.0-0 \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/server/posecastd /src/build/server/posecast /usr/local/bin/
-COPY --from=build /src/build/client/view/posecast-view* /usr/local/bin/
+COPY --from=build /src/build/client/posecast-view /usr/local/bin/
 EXPOSE 7430 9430
 # Listen on every interface inside the container; the compose file publishes the port.
 CMD ["posecastd", "--listen", "0.0.0.0:7430", "--metrics", "0.0.0.0:9430", "--state-dir", "/var/lib/posecast"]

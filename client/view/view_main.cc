@@ -30,7 +30,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kUsage =
     "usage: posecast-view --connect HOST:PORT [--size WxH] [--headless --frames N --out DIR] [--hud]\n"
-    "                     [--cache DIR]\n"
+    "                     [--cache DIR] [--timeout S]\n"
     "  --connect HOST:PORT  posecastd address (required)\n"
     "  --size WxH           image/window size (default 640x480)\n"
     "  --headless           render offscreen through EGL; never opens a display\n"
@@ -38,7 +38,8 @@ constexpr const char* kUsage =
     "  --out DIR            headless: where frame_0000.png/.json ... go (created)\n"
     "  --hud                draw a text line: frames/s, stream latency, entity names, problems\n"
     "  --cache DIR          asset cache (default $XDG_CACHE_HOME/posecast/assets or\n"
-    "                       ~/.cache/posecast/assets)\n";
+    "                       ~/.cache/posecast/assets)\n"
+    "  --timeout S          headless: seconds to wait for a mesh and a first palette (default 30)\n";
 
 struct Options {
   std::string connect;
@@ -48,6 +49,7 @@ struct Options {
   std::string out;
   bool hud = false;
   std::optional<std::filesystem::path> cache;
+  int timeout_s = 30;
 };
 
 bool ParsePositive(std::string_view text, int max, int* out) {
@@ -98,6 +100,12 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* error) {
       o->out = std::string(v);
     } else if (a == "--hud") {
       o->hud = true;
+    } else if (a == "--timeout") {
+      if (!value(&v)) return false;
+      if (!ParsePositive(v, 3600, &o->timeout_s)) {
+        *error = "--timeout: '" + std::string(v) + "' is not a number of seconds >= 1";
+        return false;
+      }
     } else if (a == "--cache") {
       if (!value(&v)) return false;
       o->cache = std::filesystem::path(v);
@@ -187,7 +195,7 @@ int RunHeadless(const Options& o, client::Client* client, HudStats* stats) {
     return 1;
   }
   Viewer viewer(client, &renderer);
-  const Clock::time_point deadline = Clock::now() + std::chrono::seconds(30);
+  const Clock::time_point deadline = Clock::now() + std::chrono::seconds(o.timeout_s);
   bool connected_once = false;
   std::string connect_error;
   // Wait for a mesh and a first palette.
@@ -224,15 +232,18 @@ int RunHeadless(const Options& o, client::Client* client, HudStats* stats) {
                       : viewer.entities().empty() ? "the daemon lists no entities"
                                                   : "no mesh and palette arrived";
     if (!viewer.messages().empty()) why += " (last problem: " + viewer.messages().back() + ")";
-    std::fprintf(stderr, "posecast-view: nothing to render within 30 s: %s\n", why.c_str());
+    std::fprintf(stderr, "posecast-view: nothing to render within %d s: %s\n", o.timeout_s,
+                 why.c_str());
     return 1;
   }
   std::vector<uint8_t> rgb;
   for (int i = 0; i < o.frames; ++i) {
     const uint32_t tick = first_tick + static_cast<uint32_t>(i);
     const Clock::time_point wait_until = Clock::now() + std::chrono::seconds(5);
+    // A daemon that vanished is not waited for: the last good poses are drawn meanwhile (the
+    // client library keeps trying to reconnect inside Poll).
     while (!viewer.AllHaveTick(tick) && Clock::now() < wait_until) {
-      client->Poll(10);
+      if (!client->Poll(10)) break;
       viewer.SyncEntities();
     }
     if (!viewer.AllHaveTick(tick)) {

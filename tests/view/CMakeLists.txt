@@ -9,3 +9,8 @@ endif()
 posecast_add_test(view_render_test SOURCES view_render_test.cc
                   LIBS posecast::render posecast::skinning posecast::anim posecast::default_rig
                        nlohmann_json::nlohmann_json ZLIB::ZLIB)
+if(TARGET posecast-view AND TARGET posecastd)
+  posecast_add_test(view_program_test SOURCES view_program_test.cc
+                    LIBS nlohmann_json::nlohmann_json ZLIB::ZLIB)
+  add_dependencies(view_program_test posecast-view posecastd)
+endif()

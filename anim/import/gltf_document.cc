@@ -609,8 +609,9 @@ bool ReadNumbers(const Json& object, const char* key, const std::string& path, s
   out->clear();
   for (size_t i = 0; i < m->size(); ++i) {
     const Json& e = (*m)[i];
-    if (!e.is_number() || !std::isfinite(e.get<double>())) {
-      *error = Path(Path(path, key), i) + ": not a finite number";
+    // Stored as float later: anything beyond float range would become infinite.
+    if (!e.is_number() || !(std::fabs(e.get<double>()) <= 3.0e38)) {
+      *error = Path(Path(path, key), i) + ": not a finite number in float range";
       return false;
     }
     out->push_back(e.get<double>());

@@ -165,12 +165,21 @@ struct Importer {
         nodes[static_cast<size_t>(child)].parent = static_cast<int>(i);
       }
     }
+    // Walk up from each node until a root or an already-checked node: linear overall.
+    std::vector<uint8_t> state(count, 0);  // 0 unseen, 1 on the current walk, 2 checked
+    std::vector<int> walk;
     for (size_t i = 0; i < count; ++i) {
+      walk.clear();
       int at = static_cast<int>(i);
-      for (size_t steps = 0; at >= 0; ++steps) {
-        if (steps > count) return Fail(Path("nodes", i) + ": node hierarchy has a cycle");
+      while (at >= 0 && state[static_cast<size_t>(at)] == 0) {
+        state[static_cast<size_t>(at)] = 1;
+        walk.push_back(at);
         at = nodes[static_cast<size_t>(at)].parent;
       }
+      if (at >= 0 && state[static_cast<size_t>(at)] == 1) {
+        return Fail(Path("nodes", i) + ": node hierarchy has a cycle");
+      }
+      for (int n : walk) state[static_cast<size_t>(n)] = 2;
     }
     // Depth-first from each root, iteratively (hierarchies may be deep).
     order.clear();
@@ -582,6 +591,15 @@ struct Importer {
     if (!ReadNodes() || !ReadScenes() || !detail::ReadMeshes(doc, &meshes, warnings, &error) ||
         !ReadAnimations()) {
       return false;
+    }
+    for (size_t n = 0; n < nodes.size(); ++n) {
+      if (nodes[n].weights.empty()) continue;
+      const int targets =
+          nodes[n].mesh >= 0 ? meshes[static_cast<size_t>(nodes[n].mesh)].num_targets() : 0;
+      if (static_cast<int>(nodes[n].weights.size()) != targets) {
+        return Fail(Path("nodes", n) + ".weights: " + std::to_string(nodes[n].weights.size()) +
+                    " weights, its mesh has " + std::to_string(targets) + " morph targets");
+      }
     }
     asset->num_nodes = static_cast<int>(nodes.size());
     if (!ReadSkins(asset) || !detail::CheckAllAccessors(doc, &error)) return false;

@@ -427,6 +427,17 @@ TEST(ImportErrors, ExternalBufferFromMemoryIsRefused) {
   ExpectError(j.dump(), "buffers[0]: data URI holds 3 bytes", "byteLength is");
 }
 
+TEST(ImportErrors, NodeTransformsOutOfFloatRange) {
+  TestFile f = Base();
+  f.json["nodes"][2]["translation"] = {1e39, 0, 0};
+  ExpectError(f.Text(), "nodes[2].translation[0]: not a finite number in float range", "");
+  f = Base();
+  f.json["nodes"][2]["rotation"] = {0, 0};
+  ExpectError(f.Text(), "nodes[2].rotation: expected an array of 4 numbers", "");
+  f.json["nodes"][2]["rotation"] = {0, 0, 0, 0};
+  ExpectError(f.Text(), "nodes[2].rotation: zero-length quaternion", "");
+}
+
 TEST(ImportErrors, NodeWeightsWithoutMorphTargets) {
   TestFile f = Base();
   f.json["nodes"][0]["weights"] = {0.5};

@@ -2,6 +2,11 @@
 // "glTF" magic, else .gltf JSON), then the same bytes wrapped as the JSON chunk of a GLB with a
 // small BIN chunk. Whatever imports is then sampled, posed and skinned through the runtime jobs,
 // so imported data can never break their preconditions.
+//
+// Seed corpus (corpus/fuzz_gltf/): small_skin.* and broken_* are generated for this target;
+// simple_skin.gltf is SimpleSkin (Khronos glTF tutorial, CC0), box_animated.gltf is BoxAnimated
+// (Khronos sample, CC BY 4.0, Cesium), interpolation_test_embedded.gltf is InterpolationTest
+// (Khronos sample, CC0) with its .bin embedded as a data URI and its image removed.
 #include <cstddef>
 #include <cstdint>
 #include <string>

@@ -13,6 +13,10 @@
 
 // Counting global operator new: the per-tick path must never reach it. Every non-aligned form
 // is replaced (the standard library uses the nothrow ones), all on malloc / free.
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC sees the replaced operator new inlined into free() below and warns; the pairing is ours.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 namespace {
 std::atomic<long> g_allocations{0};
 void* CountedAlloc(std::size_t size) {

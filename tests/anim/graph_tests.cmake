@@ -4,3 +4,6 @@ posecast_add_test(graph_loader_test SOURCES graph_loader_test.cc LIBS posecast_g
 posecast_add_test(graph_machine_test SOURCES graph_machine_test.cc LIBS posecast_graph)
 posecast_add_test(graph_pose_test SOURCES graph_pose_test.cc LIBS posecast_graph)
 posecast_add_test(graph_tool_test SOURCES graph_tool_test.cc LIBS posecast_graph nlohmann_json::nlohmann_json)
+if(TARGET posecast)
+  add_dependencies(graph_tool_test posecast)  # the test runs build/server/posecast graph ...
+endif()

@@ -1,7 +1,7 @@
 // `posecast hid replay|list|monitor`: offline decoding of recorded controllers, and a look at
 // the live devices through the same input library the daemon uses.
-#include <csignal>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <initializer_list>
@@ -219,8 +219,8 @@ int Monitor(Args args) {
   uint64_t shown_reports = ~0ull, shown_generation = ~0ull;
   bool was_connected = false;
   while (!g_interrupted) {
-    if (seconds > 0 && std::chrono::steady_clock::now() - start >
-                           std::chrono::duration<double>(seconds)) {
+    if (seconds > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(seconds)) {
       break;
     }
     hub.Latest(slot, snapshot);

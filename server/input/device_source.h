@@ -70,8 +70,7 @@ class DeviceSource {
 // The decoder for a device: the Switch Pro (057e:2009) gets its own because its descriptor
 // lies; Xbox protocols get theirs; everything else is decoded from its descriptor.
 std::unique_ptr<ReportDecoder> MakeDecoder(const DeviceInfo& device,
-                                           std::span<const uint8_t> descriptor,
-                                           std::string& error);
+                                           std::span<const uint8_t> descriptor, std::string& error);
 // The handshake a device needs, or nullptr.
 std::unique_ptr<ProtocolSession> MakeSession(const DeviceInfo& device);
 

@@ -115,8 +115,8 @@ bool ParseHidDescriptor(std::span<const uint8_t> bytes, HidDescriptor& out, std:
             out.warnings.push_back(At(offset, "Usage Minimum without Maximum (or reverse)"));
           }
           if (local.truncated) {
-            out.warnings.push_back(At(offset, "usage list truncated at " +
-                                                  std::to_string(limits.max_usages_per_field)));
+            out.warnings.push_back(At(
+                offset, "usage list truncated at " + std::to_string(limits.max_usages_per_field)));
           }
           const ReportType report_type = tag == 0x8   ? ReportType::kInput
                                          : tag == 0x9 ? ReportType::kOutput
@@ -185,8 +185,8 @@ bool ParseHidDescriptor(std::span<const uint8_t> bytes, HidDescriptor& out, std:
           local.Clear();
           break;
         default:
-          out.warnings.push_back(At(offset, "unknown Main item tag " + std::to_string(tag) +
-                                                " ignored"));
+          out.warnings.push_back(
+              At(offset, "unknown Main item tag " + std::to_string(tag) + " ignored"));
           local.Clear();
           break;
       }
@@ -246,8 +246,8 @@ bool ParseHidDescriptor(std::span<const uint8_t> bytes, HidDescriptor& out, std:
           stack.pop_back();
           break;
         default:
-          out.warnings.push_back(At(offset, "unknown Global item tag " + std::to_string(tag) +
-                                                " ignored"));
+          out.warnings.push_back(
+              At(offset, "unknown Global item tag " + std::to_string(tag) + " ignored"));
           break;
       }
     } else if (type == 2) {  // Local

@@ -34,7 +34,7 @@ struct HidField {
   uint32_t bit_offset = 0;  // from the first bit after the report ID byte
   uint32_t bit_size = 0;    // of one element
   uint32_t count = 0;       // elements
-  uint32_t flags = 0;       // Main item data: bit0 constant, bit1 variable, bit2 relative, bit6 null
+  uint32_t flags = 0;  // Main item data: bit0 constant, bit1 variable, bit2 relative, bit6 null
   int64_t logical_min = 0;
   int64_t logical_max = 0;
   // Declared usages, ranges expanded, in order. Variable fields: element i has

@@ -55,7 +55,8 @@ std::unique_ptr<HidReportDecoder> HidReportDecoder::Create(const HidDescriptor& 
     auto note_button = [&](uint32_t usage) {
       const uint32_t number = UsageId(usage);
       if (number == 0) return;
-      report.button_first = report.button_first == 0 ? number : std::min(report.button_first, number);
+      report.button_first =
+          report.button_first == 0 ? number : std::min(report.button_first, number);
       report.button_last = std::max(report.button_last, number);
     };
     for (const HidField& field : descriptor.fields) {
@@ -85,8 +86,8 @@ std::unique_ptr<HidReportDecoder> HidReportDecoder::Create(const HidDescriptor& 
             control.kind = Kind::kButton;
             note_button(control.usage);
           } else {
-            control.kind = field.IsRelative()        ? Kind::kValue
-                           : IsHatUsage(control.usage) ? Kind::kHat
+            control.kind = field.IsRelative()           ? Kind::kValue
+                           : IsHatUsage(control.usage)  ? Kind::kHat
                            : IsAxisUsage(control.usage) ? Kind::kAxis
                                                         : Kind::kValue;
             control.name = unique_name(UsageName(control.usage));

@@ -158,10 +158,8 @@ void InputHub::ScanOnce() {
         std::lock_guard lock(slot->state_mutex);
         slot->device_path = device.path;
       }
-      slot->reader = std::thread(
-          [this, s = slot.get(), c = std::move(connection), device]() mutable {
-            ReadLoop(s, std::move(c), device);
-          });
+      slot->reader = std::thread([this, s = slot.get(), c = std::move(connection),
+                                  device]() mutable { ReadLoop(s, std::move(c), device); });
       break;
     }
   }

@@ -29,7 +29,7 @@ struct HubOptions {
   int read_timeout_ms = 50;
   int max_bad_reports = 32;
   int retry_after_ms = 2000;
-  const PadMappingSet* mappings = nullptr;  // not owned; nullptr = no standard pad mapping
+  const PadMappingSet* mappings = nullptr;    // not owned; nullptr = no standard pad mapping
   std::function<void(std::string_view)> log;  // nullptr = stderr
 };
 
@@ -44,8 +44,8 @@ constexpr size_t kMaxRawControls = 48;
 
 struct PadSnapshot {
   bool connected = false;
-  uint64_t generation = 0;  // +1 on every (re)connect
-  uint64_t reports = 0;     // reports applied in this connection
+  uint64_t generation = 0;     // +1 on every (re)connect
+  uint64_t reports = 0;        // reports applied in this connection
   int64_t last_report_ns = 0;  // steady_clock, 0 before the first report
   uint16_t vendor_id = 0;
   uint16_t product_id = 0;
@@ -53,7 +53,7 @@ struct PadSnapshot {
   std::array<RawControl, kMaxRawControls> raw{};
   size_t raw_count = 0;
   std::array<int8_t, 4> hats{-1, -1, -1, -1};  // first hats, -1 = null
-  uint32_t raw_buttons_lo = 0;  // button numbers 1..32 pressed (bit n-1)
+  uint32_t raw_buttons_lo = 0;                 // button numbers 1..32 pressed (bit n-1)
 
   const RawControl* FindRaw(std::string_view name) const;
 };
@@ -92,7 +92,7 @@ class InputHub {
   std::mutex scan_mutex_;
   std::condition_variable scan_wake_;
   std::atomic<bool> stop_{false};
-  std::atomic<bool> rescan_{false};  // a reader ended: scan now rather than at the interval
+  std::atomic<bool> rescan_{false};          // a reader ended: scan now rather than at the interval
   std::map<std::string, int64_t> retry_at_;  // scanner thread only: misbehaving devices
   std::thread scanner_;
   bool started_ = false;

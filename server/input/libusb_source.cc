@@ -82,9 +82,9 @@ class LibusbConnection final : public DeviceConnection {
   bool Write(std::span<const uint8_t> packet) override {
     if (match_.endpoint_out == 0) return false;
     int transferred = 0;
-    const int rc = libusb_interrupt_transfer(handle_, match_.endpoint_out,
-                                             const_cast<uint8_t*>(packet.data()),
-                                             static_cast<int>(packet.size()), &transferred, 500);
+    const int rc =
+        libusb_interrupt_transfer(handle_, match_.endpoint_out, const_cast<uint8_t*>(packet.data()),
+                                  static_cast<int>(packet.size()), &transferred, 500);
     return rc == 0 && transferred == static_cast<int>(packet.size());
   }
   const std::vector<uint8_t>& descriptor() const override { return empty_; }
@@ -155,8 +155,8 @@ class LibusbSource final : public DeviceSource {
       libusb_set_auto_detach_kernel_driver(handle, 1);
       rc = libusb_claim_interface(handle, match.interface_number);
       if (rc != 0) {
-        error = device.path + ": claim interface " + std::to_string(match.interface_number) +
-                ": " + libusb_strerror(rc);
+        error = device.path + ": claim interface " + std::to_string(match.interface_number) + ": " +
+                libusb_strerror(rc);
         libusb_close(handle);
         break;
       }

@@ -1,9 +1,10 @@
 #include "server/input/pad_mapping.h"
 
+#include <toml++/toml.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <toml++/toml.h>
 
 #include "server/input/recordings.h"
 
@@ -12,10 +13,27 @@ namespace {
 
 constexpr std::string_view kAxisNames[kPadAxisCount] = {"leftx",  "lefty",       "rightx",
                                                         "righty", "lefttrigger", "righttrigger"};
-constexpr std::string_view kButtonNames[kPadButtonCount] = {
-    "a",         "b",          "x",           "y",          "back",    "guide",   "start",
-    "leftstick", "rightstick", "leftshoulder", "rightshoulder", "dpup", "dpdown", "dpleft",
-    "dpright",   "misc1",      "paddle1",     "paddle2",    "paddle3", "paddle4", "touchpad"};
+constexpr std::string_view kButtonNames[kPadButtonCount] = {"a",
+                                                            "b",
+                                                            "x",
+                                                            "y",
+                                                            "back",
+                                                            "guide",
+                                                            "start",
+                                                            "leftstick",
+                                                            "rightstick",
+                                                            "leftshoulder",
+                                                            "rightshoulder",
+                                                            "dpup",
+                                                            "dpdown",
+                                                            "dpleft",
+                                                            "dpright",
+                                                            "misc1",
+                                                            "paddle1",
+                                                            "paddle2",
+                                                            "paddle3",
+                                                            "paddle4",
+                                                            "touchpad"};
 
 constexpr std::string_view kHatDirections[4] = {"up", "right", "down", "left"};
 
@@ -269,8 +287,7 @@ bool ParsePadMappings(std::string_view text, std::string_view source_name, PadMa
       }
     }
     if (pad.devices.empty() && pad.protocol.empty()) {
-      error = Where(source_name, pad_node) + "[[pad]] '" + pad.name +
-              "' needs devices or protocol";
+      error = Where(source_name, pad_node) + "[[pad]] '" + pad.name + "' needs devices or protocol";
       return false;
     }
     out.pads.push_back(std::move(pad));

@@ -20,8 +20,26 @@ enum class PadAxis : uint8_t { kLeftX, kLeftY, kRightX, kRightY, kLeftTrigger, k
 constexpr size_t kPadAxisCount = 6;
 
 enum class PadButton : uint8_t {
-  kA, kB, kX, kY, kBack, kGuide, kStart, kLeftStick, kRightStick, kLeftShoulder, kRightShoulder,
-  kDpadUp, kDpadDown, kDpadLeft, kDpadRight, kMisc1, kPaddle1, kPaddle2, kPaddle3, kPaddle4,
+  kA,
+  kB,
+  kX,
+  kY,
+  kBack,
+  kGuide,
+  kStart,
+  kLeftStick,
+  kRightStick,
+  kLeftShoulder,
+  kRightShoulder,
+  kDpadUp,
+  kDpadDown,
+  kDpadLeft,
+  kDpadRight,
+  kMisc1,
+  kPaddle1,
+  kPaddle2,
+  kPaddle3,
+  kPaddle4,
   kTouchpad
 };
 constexpr size_t kPadButtonCount = 21;
@@ -47,8 +65,8 @@ struct PadState {
 struct PadSource {
   enum class Kind : uint8_t { kUsage, kButton, kHat };
   Kind kind = Kind::kUsage;
-  std::string name;     // usage or hat name
-  uint32_t button = 0;  // kButton
+  std::string name;       // usage or hat name
+  uint32_t button = 0;    // kButton
   int hat_direction = 0;  // kHat: 0 up, 1 right, 2 down, 3 left
   bool invert = false;
   int half = 0;  // +1 / -1 for "+x" / "-x"

@@ -185,8 +185,8 @@ bool ParseHidRecording(std::string_view text, HidRecording& out, std::string& er
       case 'S':  // hid-recorder version / misc
         return true;
       default:
-        out.warnings.push_back(LineError(number, std::string("unknown line kind '") + kind +
-                                                     ":', ignored"));
+        out.warnings.push_back(
+            LineError(number, std::string("unknown line kind '") + kind + ":', ignored"));
         return true;
     }
   });
@@ -213,8 +213,8 @@ bool ParseUsbTrace(std::string_view text, std::vector<UsbTransfer>& out, std::st
     } else if (direction == "OUT") {
       transfer.in = false;
     } else {
-      error = LineError(number, "expected IN or OUT, got '" +
-                                    std::string(direction.substr(0, 16)) + "'");
+      error = LineError(number,
+                        "expected IN or OUT, got '" + std::string(direction.substr(0, 16)) + "'");
       return false;
     }
     std::string what;

@@ -26,7 +26,7 @@ struct RecordedReport {
   double time = 0.0;      // seconds
   std::vector<uint8_t> bytes;
   int line = 0;
-  std::string label;  // the nearest preceding plain comment, e.g. "SHARE button"
+  std::string label;                  // the nearest preceding plain comment, e.g. "SHARE button"
   std::optional<std::string> expect;  // the "# expect: ..." line for this report, if any
 };
 

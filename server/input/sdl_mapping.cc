@@ -17,12 +17,18 @@ int EvdevAbsCode(uint32_t usage) {
   if (page == usage_page::kGenericDesktop && id >= 0x30 && id <= 0x38) return id & 0x0f;
   if (page == usage_page::kSimulation) {
     switch (id) {
-      case 0xba: return 0x07;  // rudder
-      case 0xbb: return 0x06;  // throttle
-      case 0xc8: return 0x08;  // steering -> wheel
-      case 0xc4: return 0x09;  // accelerator -> gas
-      case 0xc5: return 0x0a;  // brake
-      default: return -1;
+      case 0xba:
+        return 0x07;  // rudder
+      case 0xbb:
+        return 0x06;  // throttle
+      case 0xc8:
+        return 0x08;  // steering -> wheel
+      case 0xc4:
+        return 0x09;  // accelerator -> gas
+      case 0xc5:
+        return 0x0a;  // brake
+      default:
+        return -1;
     }
   }
   return -1;
@@ -49,8 +55,8 @@ std::vector<std::string> SdlAxisOrder(const HidReportDecoder& decoder) {
       if (c.kind != HidReportDecoder::Kind::kAxis) continue;
       const int code = EvdevAbsCode(c.usage);
       if (code < 0) continue;
-      const bool seen = std::any_of(axes.begin(), axes.end(),
-                                    [&](const auto& a) { return a.first == code; });
+      const bool seen =
+          std::any_of(axes.begin(), axes.end(), [&](const auto& a) { return a.first == code; });
       if (!seen) axes.emplace_back(code, c.name);
     }
   }
@@ -74,7 +80,8 @@ bool ParseSdlMapping(std::string_view line, const std::vector<std::string>& axis
     return false;
   }
   const std::string_view guid = fields[0];
-  if (!std::all_of(guid.begin(), guid.end(), [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); })) {
+  if (!std::all_of(guid.begin(), guid.end(),
+                   [](char c) { return std::isxdigit(static_cast<unsigned char>(c)); })) {
     error = "GUID '" + std::string(guid) + "' is not hex";
     return false;
   }
@@ -120,10 +127,12 @@ bool ParseSdlMapping(std::string_view line, const std::vector<std::string>& axis
       }
       s.kind = PadSource::Kind::kUsage;
       s.name = axis_names[index];
-    } else if (source.size() > 3 && source[0] == 'h' && source.find('.') != std::string_view::npos) {
+    } else if (source.size() > 3 && source[0] == 'h' &&
+               source.find('.') != std::string_view::npos) {
       const size_t dot = source.find('.');
       unsigned hat = 0, mask = 0;
-      if (!ParseIndex(source.substr(1, dot - 1), hat) || !ParseIndex(source.substr(dot + 1), mask)) {
+      if (!ParseIndex(source.substr(1, dot - 1), hat) ||
+          !ParseIndex(source.substr(dot + 1), mask)) {
         error = "bad hat source '" + std::string(source) + "'";
         return false;
       }

@@ -37,9 +37,10 @@ const UsageValue* FindUsage(const DecodedReport& r, uint32_t usage) {
 // going through UsageName, so the check does not assume the naming it tests.
 uint32_t ExpectUsage(const std::string& name) {
   static const std::pair<const char*, uint32_t> kNames[] = {
-      {"x", MakeUsage(1, 0x30)},   {"y", MakeUsage(1, 0x31)},     {"z", MakeUsage(1, 0x32)},
-      {"rx", MakeUsage(1, 0x33)},  {"ry", MakeUsage(1, 0x34)},    {"rz", MakeUsage(1, 0x35)},
-      {"hat_switch", MakeUsage(1, 0x39)}, {"brake", MakeUsage(2, 0xc5)},
+      {"x", MakeUsage(1, 0x30)},           {"y", MakeUsage(1, 0x31)},
+      {"z", MakeUsage(1, 0x32)},           {"rx", MakeUsage(1, 0x33)},
+      {"ry", MakeUsage(1, 0x34)},          {"rz", MakeUsage(1, 0x35)},
+      {"hat_switch", MakeUsage(1, 0x39)},  {"brake", MakeUsage(2, 0xc5)},
       {"accelerator", MakeUsage(2, 0xc4)},
   };
   std::string lower;
@@ -122,9 +123,10 @@ TEST(HidDecoder, PdpHatDirectionsAndLabels) {
   DecodedReport out;
   decoder->Reserve(out);
   // Labelled presses from the mail (NOTES.md 3.1): arrows are hat 0/6/2/4, release is null.
-  const std::pair<const char*, int> arrows[] = {
-      {"UP ARROW button", 0}, {"LEFT ARROW button", 6}, {"RIGHT ARROW button", 2},
-      {"DOWN ARROW button", 4}};
+  const std::pair<const char*, int> arrows[] = {{"UP ARROW button", 0},
+                                                {"LEFT ARROW button", 6},
+                                                {"RIGHT ARROW button", 2},
+                                                {"DOWN ARROW button", 4}};
   for (const auto& [label, direction] : arrows) {
     bool found = false;
     for (size_t i = 0; i + 1 < recording.reports.size(); ++i) {
@@ -184,11 +186,11 @@ TEST(HidDecoder, NormalisesAroundTheMiddleOfTheLogicalRange) {
 }
 
 TEST(HidDecoder, HatNullStatesOfRealDevices) {
-  EXPECT_EQ(HatDirection(8, 0, 7), -1);     // Sony, PDP, Logitech
-  EXPECT_EQ(HatDirection(0, 1, 8), -1);     // Xbox BT, logical 1..8
-  EXPECT_EQ(HatDirection(1, 1, 8), 0);      // Xbox up
-  EXPECT_EQ(HatDirection(8, 1, 8), 7);      // Xbox up-left
-  EXPECT_EQ(HatDirection(15, 0, 7), -1);    // LeafLabs
+  EXPECT_EQ(HatDirection(8, 0, 7), -1);      // Sony, PDP, Logitech
+  EXPECT_EQ(HatDirection(0, 1, 8), -1);      // Xbox BT, logical 1..8
+  EXPECT_EQ(HatDirection(1, 1, 8), 0);       // Xbox up
+  EXPECT_EQ(HatDirection(8, 1, 8), 7);       // Xbox up-left
+  EXPECT_EQ(HatDirection(15, 0, 7), -1);     // LeafLabs
   EXPECT_EQ(HatDirection(240, 0, 239), -1);  // Raptor
   EXPECT_EQ(HatDirection(90, 0, 239), 3);    // Raptor 135 degrees (30 units per position)
   EXPECT_EQ(HatDirection(2, 0, 3), 4);       // four-position hat: down
@@ -244,9 +246,9 @@ TEST(HidDecoder, TruncatedEmptyAndUnknownReportsAreErrors) {
 TEST(HidDecoder, SignedFieldsStraddlingBytes) {
   // Synthetic: 4 bit padding, then X as a signed 10-bit field (bits 4..13), Y 10-bit unsigned.
   const std::vector<uint8_t> descriptor = {
-      0x05, 0x01, 0x09, 0x04, 0xa1, 0x01, 0x75, 0x04, 0x95, 0x01, 0x81, 0x03, 0x09, 0x30,
-      0x16, 0x00, 0xfe, 0x26, 0xff, 0x01, 0x75, 0x0a, 0x81, 0x02, 0x09, 0x31, 0x15, 0x00,
-      0x26, 0xff, 0x03, 0x81, 0x02, 0x75, 0x06, 0x81, 0x03, 0xc0};
+      0x05, 0x01, 0x09, 0x04, 0xa1, 0x01, 0x75, 0x04, 0x95, 0x01, 0x81, 0x03, 0x09,
+      0x30, 0x16, 0x00, 0xfe, 0x26, 0xff, 0x01, 0x75, 0x0a, 0x81, 0x02, 0x09, 0x31,
+      0x15, 0x00, 0x26, 0xff, 0x03, 0x81, 0x02, 0x75, 0x06, 0x81, 0x03, 0xc0};
   auto decoder = DecoderFor(descriptor);
   ASSERT_NE(decoder, nullptr);
   EXPECT_FALSE(decoder->uses_report_ids());
@@ -268,10 +270,10 @@ TEST(HidDecoder, SignedFieldsStraddlingBytes) {
 
 TEST(HidDecoder, ArrayFieldsSelectUsages) {
   // Synthetic: a 2-slot button array (usages 1..8, 0 = none) and a consumer array.
-  const std::vector<uint8_t> descriptor = {
-      0x05, 0x09, 0x19, 0x01, 0x29, 0x08, 0x15, 0x01, 0x25, 0x08, 0x75, 0x04, 0x95, 0x02,
-      0x81, 0x00, 0x05, 0x0c, 0x0a, 0x23, 0x02, 0x0a, 0x24, 0x02, 0x15, 0x00, 0x25, 0x01,
-      0x75, 0x08, 0x95, 0x01, 0x81, 0x00};
+  const std::vector<uint8_t> descriptor = {0x05, 0x09, 0x19, 0x01, 0x29, 0x08, 0x15, 0x01, 0x25,
+                                           0x08, 0x75, 0x04, 0x95, 0x02, 0x81, 0x00, 0x05, 0x0c,
+                                           0x0a, 0x23, 0x02, 0x0a, 0x24, 0x02, 0x15, 0x00, 0x25,
+                                           0x01, 0x75, 0x08, 0x95, 0x01, 0x81, 0x00};
   auto decoder = DecoderFor(descriptor);
   DecodedReport out;
   decoder->Reserve(out);

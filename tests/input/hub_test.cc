@@ -30,9 +30,10 @@ DeviceInfo Pad(const std::string& path, uint16_t pid = 0x0001, const std::string
 PadMappingSet Mappings() {
   PadMappingSet set;
   std::string error;
-  EXPECT_TRUE(ParsePadMappings("[[pad]]\nprotocol = \"hid\"\nleftx = \"x\"\nlefty = \"y\"\n"
-                               "a = \"b1\"\nb = \"b2\"\n",
-                               "test", set, error))
+  EXPECT_TRUE(
+      ParsePadMappings("[[pad]]\nprotocol = \"hid\"\nleftx = \"x\"\nlefty = \"y\"\n"
+                       "a = \"b1\"\nb = \"b2\"\n",
+                       "test", set, error))
       << error;
   return set;
 }
@@ -118,7 +119,8 @@ TEST(InputHub, DeviceVanishesAndReturnsWithoutRestart) {
 
   // A read failure without unplugging (device died mid-read) is survived the same way.
   f.fake->FailNextRead("fake:1");
-  ASSERT_TRUE(WaitFor([&] { return f.fake->OpenCount("fake:1") == 3 && f.fake->IsOpen("fake:1"); }));
+  ASSERT_TRUE(
+      WaitFor([&] { return f.fake->OpenCount("fake:1") == 3 && f.fake->IsOpen("fake:1"); }));
   ASSERT_TRUE(WaitFor([&] { return f.hub->Latest(slot, s) && s.connected && s.generation == 3; }));
   f.hub->Stop();
 }
@@ -135,7 +137,8 @@ TEST(InputHub, GarbageDeviceIsDroppedAndRetriedLater) {
   ASSERT_TRUE(WaitFor([&] { return f.hub->Latest(slot, s) && !s.connected; }));
   EXPECT_TRUE(f.Logged("unknown input report id 0x09"));
   // After retry_after_ms it is tried again, and now behaves.
-  ASSERT_TRUE(WaitFor([&] { return f.fake->OpenCount("fake:g") == 2 && f.fake->IsOpen("fake:g"); }));
+  ASSERT_TRUE(
+      WaitFor([&] { return f.fake->OpenCount("fake:g") == 2 && f.fake->IsOpen("fake:g"); }));
   f.fake->Send("fake:g", {0x01, 0x00, 0x00, 0x00});
   ASSERT_TRUE(WaitFor([&] { return f.hub->Latest(slot, s) && s.reports == 1; }));
   f.hub->Stop();
@@ -165,8 +168,9 @@ TEST(InputHub, SlotsSelectByVidPidAndSerial) {
   f.fake->Plug(Pad("fake:b", 0x0001, "B"), kDescriptor);
   f.fake->Plug(Pad("fake:c", 0x0002, "C"), kDescriptor);
   f.hub->Start();
-  ASSERT_TRUE(WaitFor([&] { return !f.hub->SlotDevice(slot_pid).empty() &&
-                                   !f.hub->SlotDevice(slot_serial).empty(); }));
+  ASSERT_TRUE(WaitFor([&] {
+    return !f.hub->SlotDevice(slot_pid).empty() && !f.hub->SlotDevice(slot_serial).empty();
+  }));
   EXPECT_EQ(f.hub->SlotDevice(slot_pid), "fake:c");
   EXPECT_EQ(f.hub->SlotDevice(slot_serial), "fake:b");
   EXPECT_FALSE(f.fake->IsOpen("fake:a"));

@@ -1,9 +1,10 @@
 // The shipped pads.toml loads, maps real reports to the standard layout, and bad files fail
 // with their place.
+#include "server/input/pad_mapping.h"
+
 #include <gtest/gtest.h>
 
 #include "server/input/device_source.h"
-#include "server/input/pad_mapping.h"
 #include "server/input/protocol_decoders.h"
 #include "tests/input/test_files.h"
 
@@ -44,10 +45,10 @@ TEST(PadMapping, PdpRemoteButtonsReachTheStandardLayout) {
   PadMapper mapper(set.Find(Device(0x0e6f, 0x026f)));
   // Labels from the capture -> the standard button each must press.
   const std::pair<const char*, PadButton> presses[] = {
-      {"BLUE X button", PadButton::kA},      {"ORANGE CIRCLE button", PadButton::kB},
-      {"PINK SQUARE button", PadButton::kX}, {"GREEN TRIANGLE button", PadButton::kY},
-      {"SHARE button", PadButton::kBack},    {"OPTIONS button", PadButton::kStart},
-      {"PS button", PadButton::kGuide},      {"L1 button", PadButton::kLeftShoulder},
+      {"BLUE X button", PadButton::kA},        {"ORANGE CIRCLE button", PadButton::kB},
+      {"PINK SQUARE button", PadButton::kX},   {"GREEN TRIANGLE button", PadButton::kY},
+      {"SHARE button", PadButton::kBack},      {"OPTIONS button", PadButton::kStart},
+      {"PS button", PadButton::kGuide},        {"L1 button", PadButton::kLeftShoulder},
       {"UP ARROW button", PadButton::kDpadUp}, {"LEFT ARROW button", PadButton::kDpadLeft}};
   DecodedReport out;
   for (const auto& [label, button] : presses) {
@@ -87,9 +88,10 @@ TEST(PadMapping, Xbox360SticksAreInvertedToUpNegative) {
 TEST(PadMapping, ReportsWithoutAControlLeaveItAlone) {
   PadMappingSet set;
   std::string error;
-  ASSERT_TRUE(ParsePadMappings("[[pad]]\nprotocol = \"hid\"\na = \"b1\"\nguide = \"ac_home\"\n"
-                               "lefttrigger = \"+z\"\n",
-                               "t.toml", set, error))
+  ASSERT_TRUE(
+      ParsePadMappings("[[pad]]\nprotocol = \"hid\"\na = \"b1\"\nguide = \"ac_home\"\n"
+                       "lefttrigger = \"+z\"\n",
+                       "t.toml", set, error))
       << error;
   PadMapper mapper(&set.pads[0]);
   PadState state;
@@ -116,15 +118,15 @@ TEST(PadMapping, ReportsWithoutAControlLeaveItAlone) {
 TEST(PadMapping, ErrorsNameTheLineAndKey) {
   PadMappingSet set;
   std::string error;
-  EXPECT_FALSE(ParsePadMappings("[[pad]]\nprotocol = \"hid\"\nshoulder = \"b1\"\n", "p.toml", set,
-                                error));
+  EXPECT_FALSE(
+      ParsePadMappings("[[pad]]\nprotocol = \"hid\"\nshoulder = \"b1\"\n", "p.toml", set, error));
   EXPECT_NE(error.find("p.toml:3"), std::string::npos) << error;
   EXPECT_NE(error.find("shoulder"), std::string::npos) << error;
   EXPECT_FALSE(ParsePadMappings("[[pad]]\ndevices = [\"54c:5c4\"]\n", "p.toml", set, error));
   EXPECT_NE(error.find("054c:05c4"), std::string::npos) << error;
   EXPECT_FALSE(ParsePadMappings("[[pad]]\nprotocol = \"hid\"\na = \"b0\"\n", "p.toml", set, error));
-  EXPECT_FALSE(ParsePadMappings("[[pad]]\nprotocol = \"hid\"\na = \"hat.north\"\n", "p.toml", set,
-                                error));
+  EXPECT_FALSE(
+      ParsePadMappings("[[pad]]\nprotocol = \"hid\"\na = \"hat.north\"\n", "p.toml", set, error));
   EXPECT_FALSE(ParsePadMappings("[[pad]]\nname = \"x\"\n", "p.toml", set, error));
   EXPECT_NE(error.find("needs devices or protocol"), std::string::npos);
   EXPECT_FALSE(ParsePadMappings("[[pad]\n", "p.toml", set, error));

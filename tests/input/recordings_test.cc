@@ -1,9 +1,10 @@
 // Readers for the four recording formats.
+#include "server/input/recordings.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 
-#include "server/input/recordings.h"
 #include "server/input/replay_track.h"
 #include "tests/input/test_files.h"
 

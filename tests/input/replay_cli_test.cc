@@ -1,11 +1,11 @@
 // `posecast hid replay` end to end: the JSON shape the issue fixes, one line per input report
 // in file order, errors as lines, exit 0 whenever the file could be read.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
 
 #include "tests/input/test_files.h"
 
@@ -119,7 +119,7 @@ TEST(ReplayCli, EventsNeedADescriptor) {
     EXPECT_TRUE(line.contains("error"));
   }
   const ToolRun run = Replay(Shared("dualshock4_clone_usb.events") + " --json --descriptor " +
-                         Shared("dualshock4_usb.desc.hex"));
+                             Shared("dualshock4_usb.desc.hex"));
   EXPECT_EQ(run.status, 0);
   ASSERT_EQ(run.lines.size(), 24u);
   for (const json& line : run.lines) {
@@ -164,8 +164,8 @@ TEST(ReplayCli, BadReportsBecomeErrorLinesInOrder) {
   std::string error;
   ASSERT_TRUE(ReadTextFile(Shared("dualsense_bt.hidrecord"), text, error));
   text +=
-      "E: 000001.000000 4 01 7d 7e 83\n"          // truncated
-      "E: 000002.000000 3 42 00 00\n"             // unknown report ID
+      "E: 000001.000000 4 01 7d 7e 83\n"                      // truncated
+      "E: 000002.000000 3 42 00 00\n"                         // unknown report ID
       "E: 000003.000000 10 01 00 ff 80 80 12 00 00 00 ff\n";  // right, button 1, Ry full
   const auto path = std::filesystem::temp_directory_path() / "posecast_replay_bad.hidrecord";
   std::ofstream(path) << text;
@@ -199,7 +199,8 @@ TEST(ReplayCli, RealtimePrintsTheSameAndMissingFilesFail) {
 TEST(ReplayCli, TextOutputWithoutJson) {
   POSECAST_REQUIRE_SHARED("hid");
   const auto tool = ::posecast::testing::BinaryDir() / "server" / "posecast";
-  FILE* pipe = popen((tool.string() + " hid replay " + Shared("dualsense_bt.hidrecord")).c_str(), "r");
+  FILE* pipe =
+      popen((tool.string() + " hid replay " + Shared("dualsense_bt.hidrecord")).c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   char buffer[512] = {};
   ASSERT_NE(fgets(buffer, sizeof buffer, pipe), nullptr);

@@ -1,8 +1,9 @@
 // SDL gamecontrollerdb import: the Logitech Dual Action line quoted in NOTES.md §3.5 resolved
 // against the real Dual Action descriptor.
+#include "server/input/sdl_mapping.h"
+
 #include <gtest/gtest.h>
 
-#include "server/input/sdl_mapping.h"
 #include "tests/input/test_files.h"
 
 namespace posecast::input {

@@ -49,7 +49,7 @@ size_t WriteBind(const DatagramBind& bind, std::span<uint8_t> payload) {
 WireError ReadBind(std::span<const uint8_t> payload, DatagramBind& bind) {
   if (payload.size() != kMinBindBytes - kDatagramHeaderBytes) {
     return payload.size() < kMinBindBytes - kDatagramHeaderBytes ? WireError::kTruncated
-                                                                  : WireError::kTrailingBytes;
+                                                                 : WireError::kTrailingBytes;
   }
   ByteReader r(payload);
   DatagramBind b;
@@ -83,7 +83,8 @@ size_t WriteFrameAck(const DatagramFrameAck& ack, std::span<uint8_t> payload) {
   size_t n = a.acks.size();
   if (!w.Fixed(a.cookie) || !w.Count(n, kMaxDatagramAcks, 8)) return 0;
   for (FrameAckEntry& e : a.acks) {
-    if (!w.Uint<uint32_t>(e.entity_id, 0, 0xFFFFFFFFu) || !w.Uint<uint32_t>(e.tick, 0, 0xFFFFFFFFu)) {
+    if (!w.Uint<uint32_t>(e.entity_id, 0, 0xFFFFFFFFu) ||
+        !w.Uint<uint32_t>(e.tick, 0, 0xFFFFFFFFu)) {
       return 0;
     }
   }

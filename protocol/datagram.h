@@ -53,7 +53,8 @@ WireError ReadDatagram(std::span<const uint8_t> datagram, DatagramHeader& header
                        std::span<const uint8_t>& payload);
 
 // Payload codecs for the non-frame datagram types; decoders require exact length.
-size_t WriteBind(const DatagramBind& bind, std::span<uint8_t> payload);  // pads to kMinBindBytes - 12
+size_t WriteBind(const DatagramBind& bind,
+                 std::span<uint8_t> payload);  // pads to kMinBindBytes - 12
 WireError ReadBind(std::span<const uint8_t> payload, DatagramBind& bind);
 size_t WriteBindAck(const DatagramBindAck& ack, std::span<uint8_t> payload);
 WireError ReadBindAck(std::span<const uint8_t> payload, DatagramBindAck& ack);

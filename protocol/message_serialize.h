@@ -102,7 +102,9 @@ bool Serialize(S& s, Error& m) {
   return s.String(m.text, kMaxErrorTextBytes);
 }
 template <class S>
-bool Serialize(S& s, Ok& m) { return detail::Id(s, m.request_id); }
+bool Serialize(S& s, Ok& m) {
+  return detail::Id(s, m.request_id);
+}
 template <class S>
 bool Serialize(S& s, Ping& m) {
   return detail::Id(s, m.ping_id) && s.template Uint<uint64_t>(m.client_time_ns, 0, UINT64_MAX);
@@ -114,7 +116,9 @@ bool Serialize(S& s, Pong& m) {
          detail::Id(s, m.server_tick) && s.template Uint<uint64_t>(m.tick_start_ns, 0, UINT64_MAX);
 }
 template <class S>
-bool Serialize(S& s, RigCatalogueRequest& m) { return detail::Id(s, m.request_id); }
+bool Serialize(S& s, RigCatalogueRequest& m) {
+  return detail::Id(s, m.request_id);
+}
 template <class S>
 bool Serialize(S& s, RigCatalogue& m) {
   using namespace detail;
@@ -129,7 +133,9 @@ bool Serialize(S& s, RigCatalogue& m) {
          Array(s, m.graphs, kMaxCatalogueRigs, 2, [&](std::string& g) { return Name(s, g); });
 }
 template <class S>
-bool Serialize(S& s, RigInfoRequest& m) { return detail::Id(s, m.request_id) && detail::Name(s, m.rig); }
+bool Serialize(S& s, RigInfoRequest& m) {
+  return detail::Id(s, m.request_id) && detail::Name(s, m.rig);
+}
 template <class S>
 bool Serialize(S& s, RigInfo& m) {
   using namespace detail;
@@ -165,9 +171,8 @@ bool Serialize(S& s, RigInfo& m) {
     QuantizedJoint& q = c.bind_reference[j];
     if (!Name(s, m.joint_names[j]) || !s.template Int<int16_t>(c.parents[j], -1, max_parent) ||
         !s.template Uint<uint16_t>(c.order[j], 0, static_cast<uint16_t>(n - 1)) ||
-        !Floats(s, ib, 12) || !s.Float(c.rotation_steps[j]) ||
-        !s.Float(c.translation_steps[j]) || !s.Float(c.scale_steps[j]) ||
-        !s.template Uint<uint8_t>(q.rotation_index, 0, 3)) {
+        !Floats(s, ib, 12) || !s.Float(c.rotation_steps[j]) || !s.Float(c.translation_steps[j]) ||
+        !s.Float(c.scale_steps[j]) || !s.template Uint<uint8_t>(q.rotation_index, 0, 3)) {
       return false;
     }
     for (int k = 0; k < 3; ++k) {
@@ -212,12 +217,13 @@ bool Serialize(S& s, AssetChunk& m) {
   return true;
 }
 template <class S>
-bool Serialize(S& s, EntityListRequest& m) { return detail::Id(s, m.request_id); }
+bool Serialize(S& s, EntityListRequest& m) {
+  return detail::Id(s, m.request_id);
+}
 template <class S>
 bool Serialize(S& s, EntityList& m) {
   using namespace detail;
-  return Id(s, m.request_id) &&
-         Array(s, m.entities, kMaxEntities, 4 + 6 + 32, [&](EntityEntry& e) {
+  return Id(s, m.request_id) && Array(s, m.entities, kMaxEntities, 4 + 6 + 32, [&](EntityEntry& e) {
            return Id(s, e.entity_id) && Name(s, e.name) && Name(s, e.rig) && Name(s, e.graph) &&
                   SerializePlacement(s, e.placement);
          });
@@ -241,12 +247,18 @@ bool SerializeParamValue(S& s, ParamValue& v) {
   using namespace detail;
   if (!Enum(s, v.type, 1, 6)) return false;
   switch (v.type) {
-    case ParamType::kFloat: return s.Float(v.f[0]);
-    case ParamType::kInt: return s.template Int<int32_t>(v.i, INT32_MIN, INT32_MAX);
-    case ParamType::kBool: return s.Bool(v.b);
-    case ParamType::kEnum: return Name(s, v.enum_name);
-    case ParamType::kVec2: return Floats(s, v.f, 2);
-    case ParamType::kVec3: return Floats(s, v.f, 3);
+    case ParamType::kFloat:
+      return s.Float(v.f[0]);
+    case ParamType::kInt:
+      return s.template Int<int32_t>(v.i, INT32_MIN, INT32_MAX);
+    case ParamType::kBool:
+      return s.Bool(v.b);
+    case ParamType::kEnum:
+      return Name(s, v.enum_name);
+    case ParamType::kVec2:
+      return Floats(s, v.f, 2);
+    case ParamType::kVec3:
+      return Floats(s, v.f, 3);
   }
   return s.Fail(WireError::kUnknownType);
 }
@@ -290,9 +302,8 @@ bool Serialize(S& s, Unsubscribe& m) {
 template <class S>
 bool Serialize(S& s, FrameAck& m) {
   using namespace detail;
-  return Array(s, m.acks, kMaxListIds, 8, [&](FrameAckEntry& a) {
-    return Id(s, a.entity_id) && Id(s, a.tick);
-  });
+  return Array(s, m.acks, kMaxListIds, 8,
+               [&](FrameAckEntry& a) { return Id(s, a.entity_id) && Id(s, a.tick); });
 }
 template <class S>
 bool Serialize(S& s, Events& m) {
@@ -315,7 +326,9 @@ bool Serialize(S& s, PoseAnswer& m) {
                [&](std::array<float, 12>& a) { return Floats(s, a.data(), 12); });
 }
 template <class S>
-bool Serialize(S& s, StatsRequest& m) { return detail::Id(s, m.request_id); }
+bool Serialize(S& s, StatsRequest& m) {
+  return detail::Id(s, m.request_id);
+}
 template <class S>
 bool Serialize(S& s, Stats& m) {
   using namespace detail;

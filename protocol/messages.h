@@ -16,7 +16,7 @@ namespace posecast::protocol {
 
 inline constexpr uint16_t kProtocolVersion = 1;
 inline constexpr size_t kMaxMessageBytes = 1u << 20;  // type byte + payload, hard limit
-inline constexpr size_t kMessageHeaderBytes = 5;       // u32 length + u8 type
+inline constexpr size_t kMessageHeaderBytes = 5;      // u32 length + u8 type
 inline constexpr size_t kMaxNameBytes = 64;
 inline constexpr size_t kMaxTokenBytes = 128;
 inline constexpr size_t kMaxErrorTextBytes = 256;
@@ -28,25 +28,60 @@ inline constexpr uint32_t kMaxAssetChunkBytes = 65536;
 inline constexpr uint32_t kMaxAssetBytes = 64u << 20;
 
 enum class MessageType : uint8_t {
-  kHello = 1, kHelloAnswer = 2, kError = 3, kOk = 4, kPing = 5, kPong = 6,
-  kRigCatalogueRequest = 10, kRigCatalogue = 11, kRigInfoRequest = 12, kRigInfo = 13,
-  kAssetFetch = 14, kAssetChunk = 15,
-  kEntityListRequest = 20, kEntityList = 21, kEntityCreate = 22, kEntityCreated = 23,
+  kHello = 1,
+  kHelloAnswer = 2,
+  kError = 3,
+  kOk = 4,
+  kPing = 5,
+  kPong = 6,
+  kRigCatalogueRequest = 10,
+  kRigCatalogue = 11,
+  kRigInfoRequest = 12,
+  kRigInfo = 13,
+  kAssetFetch = 14,
+  kAssetChunk = 15,
+  kEntityListRequest = 20,
+  kEntityList = 21,
+  kEntityCreate = 22,
+  kEntityCreated = 23,
   kEntityDestroy = 24,
-  kSetParameter = 30, kFireTrigger = 31, kSetJointOverride = 32, kSetIkTarget = 33,
-  kSubscribe = 40, kUnsubscribe = 41, kPaletteFrame = 42, kFrameAck = 43, kEvents = 44,
-  kPoseQuery = 50, kPoseAnswer = 51, kStatsRequest = 52, kStats = 53,
+  kSetParameter = 30,
+  kFireTrigger = 31,
+  kSetJointOverride = 32,
+  kSetIkTarget = 33,
+  kSubscribe = 40,
+  kUnsubscribe = 41,
+  kPaletteFrame = 42,
+  kFrameAck = 43,
+  kEvents = 44,
+  kPoseQuery = 50,
+  kPoseAnswer = 51,
+  kStatsRequest = 52,
+  kStats = 53,
 };
 bool IsKnownMessageType(uint8_t type);
 const char* ToString(MessageType type);
 
 // Codes carried by Error messages (PROTOCOL.md §5.3).
 enum class ErrorCode : uint16_t {
-  kUnsupportedVersion = 1, kMalformed = 2, kNotAuthorized = 3, kUnknownRig = 4,
-  kUnknownEntity = 5, kUnknownParameter = 6, kBadValue = 7, kUnknownAsset = 8,
-  kLimitExceeded = 9, kUnknownJoint = 10, kUnknownTrigger = 11, kTickUnavailable = 12,
-  kServerFull = 13, kHandshakeTimeout = 14, kInternal = 15, kUnexpectedMessage = 16,
-  kDuplicateName = 17, kUnknownGraph = 18,
+  kUnsupportedVersion = 1,
+  kMalformed = 2,
+  kNotAuthorized = 3,
+  kUnknownRig = 4,
+  kUnknownEntity = 5,
+  kUnknownParameter = 6,
+  kBadValue = 7,
+  kUnknownAsset = 8,
+  kLimitExceeded = 9,
+  kUnknownJoint = 10,
+  kUnknownTrigger = 11,
+  kTickUnavailable = 12,
+  kServerFull = 13,
+  kHandshakeTimeout = 14,
+  kInternal = 15,
+  kUnexpectedMessage = 16,
+  kDuplicateName = 17,
+  kUnknownGraph = 18,
 };
 inline constexpr uint16_t kMaxErrorCode = 18;
 const char* ToString(ErrorCode code);

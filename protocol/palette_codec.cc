@@ -17,7 +17,9 @@ constexpr uint32_t kMaxPayloadBytes = 1u << 20;
 constexpr uint32_t kMaxAge = 65535;
 constexpr int kPayloadLengthReserve = 3;  // varint bytes reserved for payloads < 2^21
 
-size_t VarintSize(uint32_t v) { return v < (1u << 7) ? 1 : v < (1u << 14) ? 2 : v < (1u << 21) ? 3 : v < (1u << 28) ? 4 : 5; }
+size_t VarintSize(uint32_t v) {
+  return v < (1u << 7) ? 1 : v < (1u << 14) ? 2 : v < (1u << 21) ? 3 : v < (1u << 28) ? 4 : 5;
+}
 
 size_t PutVarint(uint8_t* out, uint32_t v) {
   size_t n = 0;
@@ -364,16 +366,22 @@ WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const Quantized
   return WireError::kNone;
 }
 
-void ReconstructPalette(const RigCodec& rig, const QuantizedPose& pose,
+bool ReconstructPalette(const RigCodec& rig, const QuantizedPose& pose,
                         std::span<glm::mat4> palette, std::span<glm::mat4> joint_mesh) {
   const int n = rig.num_joints();
+  bool finite = true;
   for (int i = 0; i < n; ++i) {
     const int j = rig.order[i];
     const int p = rig.parents[j];
     const glm::mat4 local = DequantizeJoint(rig, j, pose.joints[j]);
     joint_mesh[j] = p >= 0 ? joint_mesh[p] * local : local;
     palette[j] = joint_mesh[j] * rig.inverse_binds[j];
+    for (int c = 0; c < 4; ++c) {
+      finite = finite && std::isfinite(palette[j][c][0]) && std::isfinite(palette[j][c][1]) &&
+               std::isfinite(palette[j][c][2]);
+    }
   }
+  return finite;
 }
 
 WireError WriteCompactBlock(const RigCodec& rig, uint32_t entity_id, const QuantizedPose& current,
@@ -696,8 +704,7 @@ QuantizedPose* PoseHistory::Insert(uint32_t tick) {
       return &slots_[i];
     }
     // Wrap-safe "older": tick distance as a signed 32-bit difference.
-    if (oldest == slots_.size() ||
-        static_cast<int32_t>(slots_[i].tick - slots_[oldest].tick) < 0) {
+    if (oldest == slots_.size() || static_cast<int32_t>(slots_[i].tick - slots_[oldest].tick) < 0) {
       oldest = i;
     }
   }

@@ -10,10 +10,9 @@
 #pragma once
 
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <span>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 #include "protocol/rig_codec.h"
 #include "protocol/wire.h"
@@ -52,7 +51,9 @@ WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const Quantized
 
 // Rebuilds what a receiver shows from a quantised pose: palette M'_j = X'_j * inverseBind_j and
 // the mesh-space joint matrices X'_j (caller scratch). Both spans hold num_joints entries.
-void ReconstructPalette(const RigCodec& rig, const QuantizedPose& pose,
+// Returns false when a rebuilt matrix is not finite (possible only for extreme, though in-range,
+// integers from a hostile sender): the receiver drops that pose.
+bool ReconstructPalette(const RigCodec& rig, const QuantizedPose& pose,
                         std::span<glm::mat4> palette, std::span<glm::mat4> joint_mesh);
 
 // Joint range carried by one block: positions [first, first + count) in the rig's FK order for
@@ -121,6 +122,7 @@ class PoseHistory {
   const QuantizedPose* Find(uint32_t tick) const;
   // Slot to overwrite with the pose of `tick`: the same tick's slot, an empty one, or the oldest.
   // Null when full and `tick` is older than everything held (it would be evicted at once).
+  // The slot is marked as holding `tick` at once: call it only with a fully decoded pose ready.
   QuantizedPose* Insert(uint32_t tick);
   int capacity() const { return static_cast<int>(slots_.size()); }
 

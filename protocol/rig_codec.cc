@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <glm/gtc/quaternion.hpp>
 
 namespace posecast::protocol {
@@ -10,8 +9,8 @@ namespace posecast::protocol {
 namespace {
 
 float MaxColumnNorm(const glm::mat4& m) {
-  return std::max({glm::length(glm::vec3(m[0])), glm::length(glm::vec3(m[1])),
-                   glm::length(glm::vec3(m[2]))});
+  return std::max(
+      {glm::length(glm::vec3(m[0])), glm::length(glm::vec3(m[1])), glm::length(glm::vec3(m[2]))});
 }
 
 bool AllFinite(const glm::mat4& m) {
@@ -168,8 +167,7 @@ WireError BuildRigCodec(const RigSource& src, RigCodec& out, std::string* error)
     const float own_scale = std::max(MaxColumnNorm(relative), 1e-6f);
     const float lever = std::max(out.lever_arms[j], 100.0f * tol);
     out.translation_steps[j] = 2.0f * 0.30f * tol / (std::sqrt(3.0f) * parent_scale);
-    out.rotation_steps[j] =
-        std::min(0.05f, 0.6f * tol / (3.0f * parent_scale * own_scale * lever));
+    out.rotation_steps[j] = std::min(0.05f, 0.6f * tol / (3.0f * parent_scale * own_scale * lever));
     out.scale_steps[j] = 2.0f * 0.10f * tol / (std::sqrt(3.0f) * parent_scale * lever);
   }
   for (size_t j = 0; j < n; ++j) {

@@ -7,22 +7,38 @@ namespace posecast::protocol {
 
 const char* ToString(WireError error) {
   switch (error) {
-    case WireError::kNone: return "none";
-    case WireError::kTruncated: return "truncated";
-    case WireError::kOutOfRange: return "out_of_range";
-    case WireError::kTooLarge: return "too_large";
-    case WireError::kNotFinite: return "not_finite";
-    case WireError::kBadBool: return "bad_bool";
-    case WireError::kTrailingBytes: return "trailing_bytes";
-    case WireError::kUnknownType: return "unknown_type";
-    case WireError::kBadMagic: return "bad_magic";
-    case WireError::kUnsupportedVersion: return "unsupported_version";
-    case WireError::kBufferFull: return "buffer_full";
-    case WireError::kMissingBaseline: return "missing_baseline";
-    case WireError::kRigMismatch: return "rig_mismatch";
-    case WireError::kInvalidRig: return "invalid_rig";
-    case WireError::kNotRepresentable: return "not_representable";
-    case WireError::kBadPadding: return "bad_padding";
+    case WireError::kNone:
+      return "none";
+    case WireError::kTruncated:
+      return "truncated";
+    case WireError::kOutOfRange:
+      return "out_of_range";
+    case WireError::kTooLarge:
+      return "too_large";
+    case WireError::kNotFinite:
+      return "not_finite";
+    case WireError::kBadBool:
+      return "bad_bool";
+    case WireError::kTrailingBytes:
+      return "trailing_bytes";
+    case WireError::kUnknownType:
+      return "unknown_type";
+    case WireError::kBadMagic:
+      return "bad_magic";
+    case WireError::kUnsupportedVersion:
+      return "unsupported_version";
+    case WireError::kBufferFull:
+      return "buffer_full";
+    case WireError::kMissingBaseline:
+      return "missing_baseline";
+    case WireError::kRigMismatch:
+      return "rig_mismatch";
+    case WireError::kInvalidRig:
+      return "invalid_rig";
+    case WireError::kNotRepresentable:
+      return "not_representable";
+    case WireError::kBadPadding:
+      return "bad_padding";
   }
   return "unknown_wire_error";
 }
@@ -179,8 +195,8 @@ bool ByteReader::Bool(bool& value) {
 bool ByteReader::String(std::string& value, size_t max_bytes) {
   uint16_t n = 0;
   if (!Uint<uint16_t>(n, 0, 0xFFFF)) return false;
-  if (n > max_bytes || n > remaining()) return Fail(n > max_bytes ? WireError::kTooLarge
-                                                                  : WireError::kTruncated);
+  if (n > max_bytes || n > remaining())
+    return Fail(n > max_bytes ? WireError::kTooLarge : WireError::kTruncated);
   value.assign(reinterpret_cast<const char*>(in_.data() + pos_), n);
   pos_ += n;
   return true;

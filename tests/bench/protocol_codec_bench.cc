@@ -33,13 +33,21 @@ AssetRig* Rig(int index) {
   const std::string dir = std::string(POSECAST_SHARED_DIR) + "/assets/";
   bool ok = false;
   switch (index) {
-    case 0: ok = slot->LoadFile(dir + "cesium_man.gltf", &error); break;
-    case 1: ok = slot->LoadFile(dir + "Fox.glb", &error); break;
+    case 0:
+      ok = slot->LoadFile(dir + "cesium_man.gltf", &error);
+      break;
+    case 1:
+      ok = slot->LoadFile(dir + "Fox.glb", &error);
+      break;
     case 2:
       ok = slot->LoadMemory(posecast::default_rig::DefaultCharacterGlb(), "default", &error);
       break;
-    case 3: ok = slot->LoadFile(dir + "rigged_simple.gltf", &error); break;
-    case 4: ok = slot->LoadFile(dir + "SimpleSkin.gltf", &error); break;
+    case 3:
+      ok = slot->LoadFile(dir + "rigged_simple.gltf", &error);
+      break;
+    case 4:
+      ok = slot->LoadFile(dir + "SimpleSkin.gltf", &error);
+      break;
   }
   if (!ok) {
     std::fprintf(stderr, "%s: %s\n", kAssets[index], error.c_str());
@@ -144,9 +152,9 @@ void BM_EncodeCompact(benchmark::State& state) {
     WriteCompactBlock(c.rig->codec(), 1, c.current, {&c.a, &c.b}, {}, c.block, written);
     benchmark::DoNotOptimize(written);
   }
-  state.counters["ns_per_joint"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * c.rig->num_joints(),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * c.rig->num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_EncodeCompact)->DenseRange(0, 2);
@@ -165,9 +173,9 @@ void BM_DecodeCompact(benchmark::State& state) {
     ReconstructPalette(c.rig->codec(), c.staging, c.palette, c.scratch);
     benchmark::DoNotOptimize(c.palette.data());
   }
-  state.counters["ns_per_joint"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * c.rig->num_joints(),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * c.rig->num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_DecodeCompact)->DenseRange(0, 2);
@@ -193,9 +201,9 @@ void BM_RawRoundTrip(benchmark::State& state) {
     DecodeRawBlock(c.rig->codec(), h, out, model, morphs);
     benchmark::DoNotOptimize(out.data());
   }
-  state.counters["ns_per_joint"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * c.rig->num_joints(),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * c.rig->num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_RawRoundTrip)->DenseRange(0, 2);

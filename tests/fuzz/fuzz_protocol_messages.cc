@@ -17,7 +17,8 @@ void Check(const MessageView& view, std::span<const uint8_t> framed) {
   M m;
   if (DecodeMessage(view, m) != WireError::kNone) return;
   const std::vector<uint8_t> again = EncodeMessage(m);
-  if (again.size() != framed.size() || std::memcmp(again.data(), framed.data(), again.size()) != 0) {
+  if (again.size() != framed.size() ||
+      std::memcmp(again.data(), framed.data(), again.size()) != 0) {
     __builtin_trap();
   }
 }
@@ -25,36 +26,67 @@ void Check(const MessageView& view, std::span<const uint8_t> framed) {
 void DecodeOne(const MessageView& view, std::span<const uint8_t> framed,
                fuzzing::Receiver& receiver) {
   switch (view.type) {
-    case MessageType::kHello: return Check<Hello>(view, framed);
-    case MessageType::kHelloAnswer: return Check<HelloAnswer>(view, framed);
-    case MessageType::kError: return Check<Error>(view, framed);
-    case MessageType::kOk: return Check<Ok>(view, framed);
-    case MessageType::kPing: return Check<Ping>(view, framed);
-    case MessageType::kPong: return Check<Pong>(view, framed);
-    case MessageType::kRigCatalogueRequest: return Check<RigCatalogueRequest>(view, framed);
-    case MessageType::kRigCatalogue: return Check<RigCatalogue>(view, framed);
-    case MessageType::kRigInfoRequest: return Check<RigInfoRequest>(view, framed);
-    case MessageType::kRigInfo: return Check<RigInfo>(view, framed);
-    case MessageType::kAssetFetch: return Check<AssetFetch>(view, framed);
-    case MessageType::kAssetChunk: return Check<AssetChunk>(view, framed);
-    case MessageType::kEntityListRequest: return Check<EntityListRequest>(view, framed);
-    case MessageType::kEntityList: return Check<EntityList>(view, framed);
-    case MessageType::kEntityCreate: return Check<EntityCreate>(view, framed);
-    case MessageType::kEntityCreated: return Check<EntityCreated>(view, framed);
-    case MessageType::kEntityDestroy: return Check<EntityDestroy>(view, framed);
-    case MessageType::kSetParameter: return Check<SetParameter>(view, framed);
-    case MessageType::kFireTrigger: return Check<FireTrigger>(view, framed);
-    case MessageType::kSetJointOverride: return Check<SetJointOverride>(view, framed);
-    case MessageType::kSetIkTarget: return Check<SetIkTarget>(view, framed);
-    case MessageType::kSubscribe: return Check<Subscribe>(view, framed);
-    case MessageType::kUnsubscribe: return Check<Unsubscribe>(view, framed);
-    case MessageType::kPaletteFrame: receiver.DecodeFrame(view.payload); return;
-    case MessageType::kFrameAck: return Check<FrameAck>(view, framed);
-    case MessageType::kEvents: return Check<Events>(view, framed);
-    case MessageType::kPoseQuery: return Check<PoseQuery>(view, framed);
-    case MessageType::kPoseAnswer: return Check<PoseAnswer>(view, framed);
-    case MessageType::kStatsRequest: return Check<StatsRequest>(view, framed);
-    case MessageType::kStats: return Check<Stats>(view, framed);
+    case MessageType::kHello:
+      return Check<Hello>(view, framed);
+    case MessageType::kHelloAnswer:
+      return Check<HelloAnswer>(view, framed);
+    case MessageType::kError:
+      return Check<Error>(view, framed);
+    case MessageType::kOk:
+      return Check<Ok>(view, framed);
+    case MessageType::kPing:
+      return Check<Ping>(view, framed);
+    case MessageType::kPong:
+      return Check<Pong>(view, framed);
+    case MessageType::kRigCatalogueRequest:
+      return Check<RigCatalogueRequest>(view, framed);
+    case MessageType::kRigCatalogue:
+      return Check<RigCatalogue>(view, framed);
+    case MessageType::kRigInfoRequest:
+      return Check<RigInfoRequest>(view, framed);
+    case MessageType::kRigInfo:
+      return Check<RigInfo>(view, framed);
+    case MessageType::kAssetFetch:
+      return Check<AssetFetch>(view, framed);
+    case MessageType::kAssetChunk:
+      return Check<AssetChunk>(view, framed);
+    case MessageType::kEntityListRequest:
+      return Check<EntityListRequest>(view, framed);
+    case MessageType::kEntityList:
+      return Check<EntityList>(view, framed);
+    case MessageType::kEntityCreate:
+      return Check<EntityCreate>(view, framed);
+    case MessageType::kEntityCreated:
+      return Check<EntityCreated>(view, framed);
+    case MessageType::kEntityDestroy:
+      return Check<EntityDestroy>(view, framed);
+    case MessageType::kSetParameter:
+      return Check<SetParameter>(view, framed);
+    case MessageType::kFireTrigger:
+      return Check<FireTrigger>(view, framed);
+    case MessageType::kSetJointOverride:
+      return Check<SetJointOverride>(view, framed);
+    case MessageType::kSetIkTarget:
+      return Check<SetIkTarget>(view, framed);
+    case MessageType::kSubscribe:
+      return Check<Subscribe>(view, framed);
+    case MessageType::kUnsubscribe:
+      return Check<Unsubscribe>(view, framed);
+    case MessageType::kPaletteFrame:
+      receiver.DecodeFrame(view.payload);
+      return;
+    case MessageType::kFrameAck:
+      return Check<FrameAck>(view, framed);
+    case MessageType::kEvents:
+      return Check<Events>(view, framed);
+    case MessageType::kPoseQuery:
+      return Check<PoseQuery>(view, framed);
+    case MessageType::kPoseAnswer:
+      return Check<PoseAnswer>(view, framed);
+    case MessageType::kStatsRequest:
+      return Check<StatsRequest>(view, framed);
+    case MessageType::kStats:
+      return Check<Stats>(view, framed);
   }
 }
 

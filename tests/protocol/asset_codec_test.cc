@@ -7,6 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
 
 #include "anim/default_rig/default_character.h"
 #include "tests/protocol/asset_rig.h"
@@ -15,6 +18,16 @@
 
 namespace posecast::protocol {
 namespace {
+
+// Sanitizer builds stream fewer ticks (same code paths, a fraction of the run time) and leave the
+// byte budget to the Release run, whose figures are the ones PROTOCOL.md reports.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+constexpr int kSteadyTicks = kSanitized ? 120 : 600;
+constexpr int kLossTicks = kSanitized ? 120 : 240;
 
 using testing::AssetRig;
 using testing::SimulateStream;
@@ -30,7 +43,7 @@ struct ClipResult {
 // Streams every clip of the rig (each whole and looping, at 60 Hz, for at least min_ticks) and
 // sums the stats.
 ClipResult StreamAllClips(AssetRig& rig, const StreamConfig& base, const char* label,
-                          int min_ticks = 600) {
+                          int min_ticks) {
   ClipResult result;
   for (int c = 0; c < static_cast<int>(rig.clips().size()); ++c) {
     if (rig.clips()[c].tracks.empty()) continue;
@@ -47,12 +60,12 @@ ClipResult StreamAllClips(AssetRig& rig, const StreamConfig& base, const char* l
       rig.Skin(palette, out);
     };
     const StreamStats s = SimulateStream(rig.codec(), pose, skin, cfg);
-    std::printf("%s clip %d '%s': %d frames, %.3f B/joint/tick, max error %.3g (1e-4*H = %.3g)"
-                ", keyframes %d, raw fallbacks %d, missing baseline %d\n",
-                label, c, rig.clips()[c].name.c_str(), s.frames_received,
-                s.bytes_per_joint_per_tick(rig.num_joints()), s.max_vertex_error,
-                1e-4 * rig.size_h(), s.keyframes_sent, s.raw_fallbacks,
-                s.frames_missing_baseline);
+    std::printf(
+        "%s clip %d '%s': %d frames, %.3f B/joint/tick, max error %.3g (1e-4*H = %.3g)"
+        ", keyframes %d, raw fallbacks %d, missing baseline %d\n",
+        label, c, rig.clips()[c].name.c_str(), s.frames_received,
+        s.bytes_per_joint_per_tick(rig.num_joints()), s.max_vertex_error, 1e-4 * rig.size_h(),
+        s.keyframes_sent, s.raw_fallbacks, s.frames_missing_baseline);
     result.total.bytes_received += s.bytes_received;
     result.total.frames_received += s.frames_received;
     result.total.frames_decoded += s.frames_decoded;
@@ -67,37 +80,45 @@ ClipResult StreamAllClips(AssetRig& rig, const StreamConfig& base, const char* l
 
 struct AssetCase {
   const char* name;
-  const char* file;   // under shared/assets, or nullptr for the default character
-  bool budget;        // assert <= 4 B/joint/tick at an ack delay of 2 ticks
-  bool budget_slow;   // ... and at 3 ticks
+  const char* file;  // under shared/assets, or nullptr for the default character
+  bool budget;       // assert <= 4 B/joint/tick at an ack delay of 2 ticks
+  bool budget_slow;  // ... and at 3 ticks
 };
 
 class AssetCodec : public ::testing::TestWithParam<AssetCase> {
  protected:
-  bool Load(AssetRig& rig) {
-    std::string error;
+  // Each asset is imported once per process (import dominates the run time under sanitizers).
+  AssetRig* Load() {
+    static std::map<std::string, std::unique_ptr<AssetRig>> cache;
     const AssetCase& c = GetParam();
+    auto& slot = cache[c.name];
+    if (slot) return slot.get();
+    auto rig = std::make_unique<AssetRig>();
+    std::string error;
     const bool ok = c.file == nullptr
-                        ? rig.LoadMemory(default_rig::DefaultCharacterGlb(), "default", &error)
-                        : rig.LoadFile(posecast::testing::SharedDir() / "assets" / c.file, &error);
+                        ? rig->LoadMemory(default_rig::DefaultCharacterGlb(), "default", &error)
+                        : rig->LoadFile(posecast::testing::SharedDir() / "assets" / c.file, &error);
     EXPECT_TRUE(ok) << error;
-    return ok;
+    if (!ok) return nullptr;
+    slot = std::move(rig);
+    return slot.get();
   }
 };
 
 void SteadyStreaming(AssetRig& rig, const AssetCase& c, int ack_delay_ticks, bool budget) {
   StreamConfig cfg;  // 60 Hz; frame decoded 1 tick after sending, ack back after ack_delay_ticks
   cfg.uplink_ticks = ack_delay_ticks - cfg.downlink_ticks;
-  const ClipResult r = StreamAllClips(rig, cfg, c.name);
+  const ClipResult r = StreamAllClips(rig, cfg, c.name, kSteadyTicks);
   const double bpjt = r.total.bytes_per_joint_per_tick(rig.num_joints());
-  std::printf("%s (ack delay %d): %d joints, H %.4g, all clips %.3f B/joint/tick, max error %.3g"
-              " = %.3f of bound\n",
-              c.name, ack_delay_ticks, rig.num_joints(), rig.size_h(), bpjt, r.max_error,
-              r.max_error / (1e-4 * rig.size_h()));
+  std::printf(
+      "%s (ack delay %d): %d joints, H %.4g, all clips %.3f B/joint/tick, max error %.3g"
+      " = %.3f of bound\n",
+      c.name, ack_delay_ticks, rig.num_joints(), rig.size_h(), bpjt, r.max_error,
+      r.max_error / (1e-4 * rig.size_h()));
   EXPECT_EQ(r.total.frames_decoded, r.total.frames_sent);
   EXPECT_EQ(r.total.other_errors, 0);
   EXPECT_LE(r.max_error, 1e-4 * rig.size_h());
-  if (budget) {
+  if (budget && !kSanitized) {
     EXPECT_LE(bpjt, 4.0);
   }
 }
@@ -106,31 +127,32 @@ TEST_P(AssetCodec, SteadyStreamingAckDelay2) {
   if (GetParam().file != nullptr) {
     POSECAST_REQUIRE_SHARED("assets");
   }
-  AssetRig rig;
-  if (!Load(rig)) return;
-  SteadyStreaming(rig, GetParam(), 2, GetParam().budget);
+  AssetRig* rig = Load();
+  if (rig == nullptr) return;
+  SteadyStreaming(*rig, GetParam(), 2, GetParam().budget);
 }
 
 TEST_P(AssetCodec, SteadyStreamingAckDelay3) {
   if (GetParam().file != nullptr) {
     POSECAST_REQUIRE_SHARED("assets");
   }
-  AssetRig rig;
-  if (!Load(rig)) return;
-  SteadyStreaming(rig, GetParam(), 3, GetParam().budget_slow);
+  AssetRig* rig = Load();
+  if (rig == nullptr) return;
+  SteadyStreaming(*rig, GetParam(), 3, GetParam().budget_slow);
 }
 
 TEST_P(AssetCodec, LossAndReorderingStayWithinBound) {
   if (GetParam().file != nullptr) {
     POSECAST_REQUIRE_SHARED("assets");
   }
-  AssetRig rig;
-  if (!Load(rig)) return;
+  AssetRig* loaded = Load();
+  if (loaded == nullptr) return;
+  AssetRig& rig = *loaded;
   StreamConfig cfg;
   cfg.loss = 0.1;
   cfg.reorder_jitter = 3;
   cfg.uplink_ticks = 3;
-  const ClipResult r = StreamAllClips(rig, cfg, GetParam().name, 240);
+  const ClipResult r = StreamAllClips(rig, cfg, GetParam().name, kLossTicks);
   EXPECT_GT(r.total.frames_decoded, r.total.frames_sent / 2);
   EXPECT_EQ(r.total.other_errors, 0);
   EXPECT_LE(r.max_error, 1e-4 * rig.size_h());

@@ -7,10 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <glm/glm.hpp>
 #include <string>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 #include "anim/import/gltf_import.h"
 #include "anim/local_to_model_job.h"

@@ -147,9 +147,9 @@ TEST(CompactBlock, PiecesDecodeIndependentlyAndFitDatagrams) {
   std::vector<uint8_t> p1(2048), p2(2048);
   size_t w1 = 0, w2 = 0;
   ASSERT_EQ(WriteCompactBlock(f.rig.codec, 3, cur, {}, {0, half}, p1, w1), WireError::kNone);
-  ASSERT_EQ(WriteCompactBlock(f.rig.codec, 3, cur, {}, {half, static_cast<uint16_t>(n - half)},
-                              p2, w2),
-            WireError::kNone);
+  ASSERT_EQ(
+      WriteCompactBlock(f.rig.codec, 3, cur, {}, {half, static_cast<uint16_t>(n - half)}, p2, w2),
+      WireError::kNone);
   QuantizedPose out;
   out.Resize(f.rig.codec);
   // Second piece first: each decodes on its own into the same staging pose.
@@ -184,10 +184,10 @@ TEST(RawBlock, PiecesFit1200ByteDatagrams) {
   while (first < f.rig.num_joints()) {
     const int count = std::min(first == 0 ? per_first : per_other, f.rig.num_joints() - first);
     size_t written = 0;
-    ASSERT_EQ(WriteRawBlock(f.rig.codec, 9, in,
-                            {static_cast<uint16_t>(first), static_cast<uint16_t>(count)}, buf,
-                            written),
-              WireError::kNone);
+    ASSERT_EQ(
+        WriteRawBlock(f.rig.codec, 9, in,
+                      {static_cast<uint16_t>(first), static_cast<uint16_t>(count)}, buf, written),
+        WireError::kNone);
     EXPECT_LE(written, buf.size());
     ByteReader r(std::span<const uint8_t>(buf.data(), written));
     BlockHeader h;
@@ -216,6 +216,15 @@ TEST(CompactBlock, EveryTruncatedPrefixFailsCleanly) {
     EXPECT_FALSE(ReadBlockHeader(r, h)) << len;
     EXPECT_EQ(r.error(), WireError::kTruncated) << len;
   }
+}
+
+TEST(ReconstructPalette, ReportsNonFiniteFromExtremeIntegers) {
+  Fixture f;
+  QuantizedPose q = f.Quantize(20);
+  std::vector<glm::mat4> palette(f.rig.num_joints()), scratch(f.rig.num_joints());
+  EXPECT_TRUE(ReconstructPalette(f.rig.codec, q, palette, scratch));
+  for (QuantizedJoint& j : q.joints) j.scale[0] = j.scale[1] = j.scale[2] = kMaxLinearInt;
+  EXPECT_FALSE(ReconstructPalette(f.rig.codec, q, palette, scratch));
 }
 
 TEST(BaselineTracker, NewestUsableAcknowledgedWithinWindow) {

@@ -100,7 +100,8 @@ TEST(StreamParser, FramesMessagesSplitAtAnyByte) {
         MessageView view;
         size_t consumed = 0;
         WireError error = WireError::kNone;
-        const ParseStatus st = ParseStreamMessage(buffered, kMaxMessageBytes, view, consumed, error);
+        const ParseStatus st =
+            ParseStreamMessage(buffered, kMaxMessageBytes, view, consumed, error);
         ASSERT_NE(st, ParseStatus::kMalformed) << ToString(error);
         if (st == ParseStatus::kNeedMore) break;
         std::vector<uint8_t> again;
@@ -126,9 +127,9 @@ TEST(Datagrams, HeaderAndPayloadsRoundTrip) {
   ASSERT_GT(n, 0u);
   DatagramHeader rh;
   std::span<const uint8_t> payload;
-  ASSERT_EQ(ReadDatagram(std::span<const uint8_t>(buf.data(), kDatagramHeaderBytes + n), rh,
-                         payload),
-            WireError::kNone);
+  ASSERT_EQ(
+      ReadDatagram(std::span<const uint8_t>(buf.data(), kDatagramHeaderBytes + n), rh, payload),
+      WireError::kNone);
   EXPECT_EQ(rh.sequence, 65535);
   EXPECT_EQ(rh.ack, 12);
   EXPECT_EQ(rh.ack_bits, 0xF0F0F0F0u);

@@ -24,7 +24,9 @@ struct Bytes {
   }
   Bytes& u16(uint16_t v) { return u8(v & 0xFF).u8(v >> 8); }
   Bytes& u32(uint32_t v) { return u16(v & 0xFFFF).u16(v >> 16); }
-  Bytes& u64(uint64_t v) { return u32(static_cast<uint32_t>(v)).u32(static_cast<uint32_t>(v >> 32)); }
+  Bytes& u64(uint64_t v) {
+    return u32(static_cast<uint32_t>(v)).u32(static_cast<uint32_t>(v >> 32));
+  }
   Bytes& f32(float v) { return u32(std::bit_cast<uint32_t>(v)); }
   Bytes& str(const std::string& s) {
     u16(static_cast<uint16_t>(s.size()));
@@ -269,7 +271,8 @@ TEST(Reject, R17_FrameBytesAfterLastBlock) {
 }
 
 TEST(Reject, R18_BlockFlagsInvalid) {
-  for (uint8_t flags : {uint8_t{0x10}, uint8_t{0x0D}, uint8_t{0x04}}) {  // reserved; 3 bases; raw+base
+  for (uint8_t flags :
+       {uint8_t{0x10}, uint8_t{0x0D}, uint8_t{0x04}}) {  // reserved; 3 bases; raw+base
     Bytes b;
     b.u8(1).u8(flags).u8(1).u8(1).u8(0);
     ByteReader r(b.b);
@@ -361,8 +364,8 @@ TEST(Reject, R23_DecodedIntegerOutOfRange) {
   w.Bits(1, 1);
   w.Gamma(2 + 26);  // Exp-Golomb order 26
   for (int c = 0; c < 3; ++c) {
-    w.Gamma(2);       // (z >> 26) + 1 = 2
-    w.Bits(0, 26);    // z = 2^26: residual +2^25, beyond 2^24
+    w.Gamma(2);     // (z >> 26) + 1 = 2
+    w.Bits(0, 26);  // z = 2^26: residual +2^25, beyond 2^24
   }
   payload.resize(w.Finish());
   EXPECT_EQ(f.DecodePayload(payload), WireError::kOutOfRange);
@@ -391,7 +394,10 @@ TEST(Reject, R25_RawPayloadLengthWrong) {
   const size_t expected = 48 + 48 * palette.size();
   for (size_t len : {expected - 4, expected + 4}) {
     Bytes b;
-    b.u8(1).u8(0x00).u8(static_cast<uint8_t>(0x80 | (len & 0x7F))).u8(static_cast<uint8_t>(len >> 7));
+    b.u8(1)
+        .u8(0x00)
+        .u8(static_cast<uint8_t>(0x80 | (len & 0x7F)))
+        .u8(static_cast<uint8_t>(len >> 7));
     for (size_t i = 0; i < len / 4; ++i) b.f32(0.0f);
     ByteReader r(b.b);
     BlockHeader h;
@@ -409,7 +415,8 @@ TEST(Reject, R26_NonFiniteInBlock) {
   const size_t len = 48 + 48 * out.size();
   Bytes b;
   b.u8(1).u8(0x00).u8(static_cast<uint8_t>(0x80 | (len & 0x7F))).u8(static_cast<uint8_t>(len >> 7));
-  for (size_t i = 0; i < len / 4; ++i) b.f32(i == 20 ? std::numeric_limits<float>::infinity() : 0.0f);
+  for (size_t i = 0; i < len / 4; ++i)
+    b.f32(i == 20 ? std::numeric_limits<float>::infinity() : 0.0f);
   ByteReader r(b.b);
   BlockHeader h;
   ASSERT_TRUE(ReadBlockHeader(r, h));

@@ -13,8 +13,8 @@ namespace posecast::protocol::testing {
 
 struct SampleMessage {
   std::string name;
-  std::vector<uint8_t> bytes;                                    // framed (5-byte header)
-  size_t measured = 0;                                           // MeasureMessage
+  std::vector<uint8_t> bytes;  // framed (5-byte header)
+  size_t measured = 0;         // MeasureMessage
   std::function<WireError(const MessageView&, std::vector<uint8_t>&)> reencode;  // decode+encode
 };
 
@@ -46,16 +46,17 @@ inline std::vector<SampleMessage> AllSampleMessages() {
   placement.scale = 2.0f;
 
   out.push_back(Sample("hello", Hello{1, 3, Role::kController, "secret-token", "viewer-7"}));
-  out.push_back(Sample("hello_answer", HelloAnswer{1, Role::kController, 0x1122334455667788ull,
-                                                   60, 123456, 1 << 20, 7430, cookie}));
+  out.push_back(Sample("hello_answer", HelloAnswer{1, Role::kController, 0x1122334455667788ull, 60,
+                                                   123456, 1 << 20, 7430, cookie}));
   out.push_back(Sample("error", Error{9, ErrorCode::kUnknownEntity, "no entity 12"}));
   out.push_back(Sample("ok", Ok{10}));
   out.push_back(Sample("ping", Ping{3, 987654321ull}));
   out.push_back(Sample("pong", Pong{3, 987654321ull, 5555ull, 77, 5000ull}));
   out.push_back(Sample("rig_catalogue_request", RigCatalogueRequest{11}));
-  out.push_back(Sample("rig_catalogue",
-                       RigCatalogue{11, {{"default", hash, 100000, 23, 1}, {"fox", hash, 162852, 24, 0}},
-                                    {"locomotion", "idle_only"}}));
+  out.push_back(Sample("rig_catalogue", RigCatalogue{11,
+                                                     {{"default", hash, 100000, 23, 1},
+                                                      {"fox", hash, 162852, 24, 0}},
+                                                     {"locomotion", "idle_only"}}));
   out.push_back(Sample("rig_info_request", RigInfoRequest{12, "default"}));
   {
     RigInfo info;
@@ -69,12 +70,14 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     out.push_back(Sample("rig_info", info));
   }
   out.push_back(Sample("asset_fetch", AssetFetch{13, hash, 65536, 4096}));
-  out.push_back(Sample("asset_chunk", AssetChunk{13, hash, 100, 90, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}}));
+  out.push_back(
+      Sample("asset_chunk", AssetChunk{13, hash, 100, 90, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}}));
   out.push_back(Sample("entity_list_request", EntityListRequest{14}));
-  out.push_back(Sample("entity_list",
-                       EntityList{14, {{1, "demo", "default", "locomotion", placement},
-                                       {2, "fox", "fox", "idle_only", Placement{}}}}));
-  out.push_back(Sample("entity_create", EntityCreate{15, "npc", "default", "locomotion", placement}));
+  out.push_back(Sample("entity_list", EntityList{14,
+                                                 {{1, "demo", "default", "locomotion", placement},
+                                                  {2, "fox", "fox", "idle_only", Placement{}}}}));
+  out.push_back(
+      Sample("entity_create", EntityCreate{15, "npc", "default", "locomotion", placement}));
   out.push_back(Sample("entity_created", EntityCreated{15, 3}));
   out.push_back(Sample("entity_destroy", EntityDestroy{16, 3}));
   {
@@ -109,7 +112,8 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     o.weight = 0.5f;
     out.push_back(Sample("set_joint_override", o));
   }
-  out.push_back(Sample("set_ik_target", SetIkTarget{20, 1, "left_arm", true, {0.3f, 1.2f, 0.4f}, 1.0f}));
+  out.push_back(
+      Sample("set_ik_target", SetIkTarget{20, 1, "left_arm", true, {0.3f, 1.2f, 0.4f}, 1.0f}));
   out.push_back(Sample("subscribe", Subscribe{21, 1, 2, Transport::kUdp, {1, 2, 3}}));
   out.push_back(Sample("unsubscribe", Unsubscribe{22, {2}}));
   out.push_back(Sample("frame_ack", FrameAck{{{1, 1000}, {2, 999}}}));
@@ -126,8 +130,8 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     out.push_back(Sample("pose_answer", a));
   }
   out.push_back(Sample("stats_request", StatsRequest{24}));
-  out.push_back(Sample("stats", Stats{24, 5000, 60, 3, 2, 4, 800.0f, 1900.0f, 1, 10000, 2, 0,
-                                      480000, 123456}));
+  out.push_back(Sample(
+      "stats", Stats{24, 5000, 60, 3, 2, 4, 800.0f, 1900.0f, 1, 10000, 2, 0, 480000, 123456}));
   return out;
 }
 

@@ -8,10 +8,9 @@
 #include <algorithm>
 #include <cstdint>
 #include <functional>
+#include <glm/glm.hpp>
 #include <random>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 #include "protocol/frame.h"
 #include "protocol/messages.h"
@@ -21,10 +20,10 @@ namespace posecast::protocol::testing {
 
 struct StreamConfig {
   int ticks = 600;
-  int downlink_ticks = 1;    // server -> client delay
-  int uplink_ticks = 2;      // client -> server ack delay
-  double loss = 0.0;         // probability a frame is dropped
-  int reorder_jitter = 0;    // extra random delay 0..reorder_jitter ticks per frame
+  int downlink_ticks = 1;  // server -> client delay
+  int uplink_ticks = 2;    // client -> server ack delay
+  double loss = 0.0;       // probability a frame is dropped
+  int reorder_jitter = 0;  // extra random delay 0..reorder_jitter ticks per frame
   uint32_t seed = 1;
   Encoding encoding = Encoding::kCompact;
   uint32_t first_tick = 1000;
@@ -47,8 +46,9 @@ struct StreamStats {
   }
 };
 
-// pose(tick, palette, morph_weights): the server's exact palette for a tick. skin(palette, vertices): world
-// positions of every skinned vertex for a palette (model matrix applied by the caller).
+// pose(tick, palette, morph_weights): the server's exact palette for a tick. skin(palette,
+// vertices): world positions of every skinned vertex for a palette (model matrix applied by the
+// caller).
 using PoseFunction =
     std::function<void(uint32_t, std::vector<glm::mat4>&, std::vector<float>& morph_weights)>;
 using SkinFunction = std::function<void(const std::vector<glm::mat4>&, std::vector<glm::vec3>&)>;
@@ -191,10 +191,13 @@ inline StreamStats SimulateStream(const RigCodec& rig, const PoseFunction& pose,
           ++stats.other_errors;
           continue;
         }
+        if (!ReconstructPalette(rig, staging, decoded, client_scratch)) {
+          ++stats.other_errors;
+          continue;
+        }
         QuantizedPose* slot = client_history.Insert(view.tick);
         if (slot == nullptr) continue;  // older than everything held: stale, not acknowledged
         *slot = staging;
-        ReconstructPalette(rig, staging, decoded, client_scratch);
       }
       ++stats.frames_decoded;
       uplink.push_back({step + cfg.uplink_ticks, view.tick});

@@ -5,20 +5,19 @@
 
 #include <cmath>
 #include <cstdint>
-#include <vector>
-
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
+#include <vector>
 
 #include "protocol/rig_codec.h"
 
 namespace posecast::protocol::testing {
 
 struct SyntheticRig {
-  std::vector<int16_t> parents;            // slot parents (slots == joints here)
-  std::vector<glm::vec3> offsets;          // rest local translation
+  std::vector<int16_t> parents;    // slot parents (slots == joints here)
+  std::vector<glm::vec3> offsets;  // rest local translation
   std::vector<glm::mat4> inverse_binds;
-  std::vector<glm::vec3> positions;        // mesh-space bind positions
+  std::vector<glm::vec3> positions;  // mesh-space bind positions
   std::vector<glm::u16vec4> vertex_joints;
   std::vector<glm::vec4> vertex_weights;
   float size_h = 0.0f;

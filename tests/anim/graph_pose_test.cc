@@ -133,6 +133,51 @@ TEST(GraphBlendSpace, ClipsStayPhaseSynchronised) {
   EXPECT_NEAR(SpineAngle(instance), 0.5f * 0.4f * 0.225f + 0.5f * 0.8f * 0.225f, 1e-5f);
 }
 
+constexpr std::string_view kBlend2D = R"toml(
+rig = "test"
+tick_hz = 10
+[params.p]
+type = "vec2"
+default = [1.0, 0.0]
+[clips.a]
+source = "a"
+[clips.b]
+source = "b"
+[clips.c]
+source = "c"
+[[layers]]
+name = "base"
+machine = "m"
+[machines.m]
+entry = "s"
+[machines.m.states.s]
+blend2d = { by = "p", samples = [{ clip = "a", at = [0.0, 0.0] }, { clip = "b", at = [1.0, 0.0] }, { clip = "c", at = [0.0, 1.0] }] }
+)toml";
+
+TEST(GraphBlendSpace, TwoDimensionalStateSamplesItsTriangle) {
+  auto graph = LoadTestGraph(kBlend2D);
+  ASSERT_NE(graph, nullptr);
+  GraphInstance instance(graph);
+  for (int k = 0; k < 3; ++k) instance.Tick();
+  // At sample b alone: phase rate 1/2 per second, 2 ticks = 0.2 s -> phase 0.1 -> b at 0.2 s.
+  EXPECT_NEAR(instance.machine_state(0).stack[0].phase, 0.1, 1e-9);
+  EXPECT_NEAR(SpineAngle(instance), 0.8f * 0.1f, 1e-5f);
+  // Centroid: a third each; the phase keeps advancing at the averaged rate.
+  Value centre;
+  centre.x = 1.0f / 3.0f;
+  centre.y = 1.0f / 3.0f;
+  instance.SetParam(graph->FindParam("p"), centre);
+  instance.Tick();
+  const double rate = (1.0 / 1.0 + 1.0 / 2.0 + 1.0 / 0.5) / 3.0;
+  const double phase = 0.1 + rate * 0.1;
+  EXPECT_NEAR(instance.machine_state(0).stack[0].phase, phase, 1e-6);
+  // Three inputs blend by normalised quaternion sum; for rotations about one axis within
+  // 0.2 rad of each other that is the weighted mean of their angles to within 1e-4 rad.
+  const double wrapped = phase - std::floor(phase);
+  const double expected = (0.4 * wrapped + 0.8 * wrapped + 1.2 * wrapped) / 3.0;
+  EXPECT_NEAR(SpineAngle(instance), expected, 1e-4);
+}
+
 constexpr std::string_view kLayers = R"toml(
 rig = "test"
 [params.w]

@@ -54,11 +54,24 @@ int64_t RoundDiv(int64_t num, int64_t den) {
   return q;
 }
 
+// Ages of a block's baselines. When gap_b divides age_a (the steady state: consecutive acked
+// ticks), the rounded division is exact and becomes one multiplication.
+struct PredictionAges {
+  uint32_t age_a = 0;
+  uint32_t gap_b = 0;
+  int64_t multiplier = 0;  // age_a / gap_b when exact, else 0
+
+  PredictionAges(uint32_t age, uint32_t gap) : age_a(age), gap_b(gap) {
+    if (gap != 0 && age % gap == 0) multiplier = age / gap;
+  }
+};
+
 // Prediction for one integer component (PROTOCOL.md §7.4).
-int64_t Predict(int32_t a, const int32_t* b, uint32_t age_a, uint32_t gap_b) {
+int64_t Predict(int32_t a, const int32_t* b, const PredictionAges& ages) {
   if (b == nullptr) return a;
-  return static_cast<int64_t>(a) +
-         RoundDiv((static_cast<int64_t>(a) - *b) * static_cast<int64_t>(age_a), gap_b);
+  const int64_t slope = static_cast<int64_t>(a) - *b;
+  if (ages.multiplier != 0) return static_cast<int64_t>(a) + slope * ages.multiplier;
+  return static_cast<int64_t>(a) + RoundDiv(slope * static_cast<int64_t>(ages.age_a), ages.gap_b);
 }
 
 struct JointPrediction {
@@ -69,19 +82,30 @@ struct JointPrediction {
   int64_t scale[3] = {0, 0, 0};
 };
 
-JointPrediction PredictJoint(const RigCodec& rig, int j, const Baselines& base, uint32_t age_a,
-                             uint32_t gap_b) {
+JointPrediction PredictJoint(const RigCodec& rig, int j, const Baselines& base,
+                             const PredictionAges& ages) {
   JointPrediction p;
   const QuantizedJoint& a = base.a != nullptr ? base.a->joints[j] : rig.bind_reference[j];
   const QuantizedJoint* b = base.a != nullptr && base.b != nullptr ? &base.b->joints[j] : nullptr;
   p.rotation_index = a.rotation_index;
   const bool b_rotation = b != nullptr && b->rotation_index == a.rotation_index;
   for (int k = 0; k < 3; ++k) {
-    p.rotation[k] = Predict(a.rotation[k], b_rotation ? &b->rotation[k] : nullptr, age_a, gap_b);
-    p.translation[k] = Predict(a.translation[k], b ? &b->translation[k] : nullptr, age_a, gap_b);
-    p.scale[k] = Predict(a.scale[k], b ? &b->scale[k] : nullptr, age_a, gap_b);
+    p.rotation[k] = Predict(a.rotation[k], b_rotation ? &b->rotation[k] : nullptr, ages);
+    p.translation[k] = Predict(a.translation[k], b ? &b->translation[k] : nullptr, ages);
+    p.scale[k] = Predict(a.scale[k], b ? &b->scale[k] : nullptr, ages);
   }
   return p;
+}
+
+// Only the scale part of PredictJoint (the block's scale-present bit needs nothing else).
+bool ScaleDiffers(const RigCodec& rig, int j, const QuantizedJoint& q, const Baselines& base,
+                  const PredictionAges& ages) {
+  const QuantizedJoint& a = base.a != nullptr ? base.a->joints[j] : rig.bind_reference[j];
+  const QuantizedJoint* b = base.a != nullptr && base.b != nullptr ? &base.b->joints[j] : nullptr;
+  for (int k = 0; k < 3; ++k) {
+    if (q.scale[k] != Predict(a.scale[k], b ? &b->scale[k] : nullptr, ages)) return true;
+  }
+  return false;
 }
 
 bool Residuals(const int32_t value[3], const int64_t pred[3], int64_t out[3]) {
@@ -172,7 +196,10 @@ int BestOrder(const uint32_t z[3]) {
   if ((z[0] | z[1] | z[2]) == 0) return -1;
   int best = -1;
   int best_bits = 0;
-  for (int k = 0; k < 32; ++k) {
+  // From k = bit_width(max) on every high part is 1 and the cost only grows with k, so larger
+  // orders never win: the search is exact over [0, bit_width(max)].
+  const int last = std::min(31, static_cast<int>(std::bit_width(std::max({z[0], z[1], z[2]}))));
+  for (int k = 0; k <= last; ++k) {
     int bits = GammaBits(static_cast<uint64_t>(k) + 2);
     bool fits = true;
     for (int c = 0; c < 3; ++c) {
@@ -276,6 +303,35 @@ float SpectralNorm(const glm::mat3& d) {
   return static_cast<float>(std::sqrt(std::max(largest, 0.0)) * (1.0 + 1e-6));
 }
 
+// Frobenius norm (an upper bound of the spectral norm), with a margin for float rounding.
+float FrobeniusNormBound(const glm::mat3& d) {
+  float sum = 0.0f;
+  for (int c = 0; c < 3; ++c) sum += glm::dot(d[c], d[c]);
+  return std::sqrt(sum) * (1.0f + 1e-5f);
+}
+
+// Inverse of an affine matrix (bottom row 0 0 0 1, as every joint_mesh entry is) in double:
+// a 3x3 inverse and one translation instead of a general 4x4 inverse.
+glm::dmat4 AffineInverse(const glm::mat4& m) {
+  const glm::dmat3 linear_inverse = glm::inverse(glm::dmat3(glm::mat3(m)));
+  const glm::dvec3 translation = -(linear_inverse * glm::dvec3(glm::vec3(m[3])));
+  glm::dmat4 out(linear_inverse);
+  out[3] = glm::dvec4(translation, 1.0);
+  return out;
+}
+
+// a * b for affine a and b, skipping the constant bottom row; the same sums in the same order as
+// glm's product (the skipped terms are exact zeros and ones), so it matches the receiver's.
+glm::mat4 AffineProduct(const glm::mat4& a, const glm::mat4& b) {
+  glm::mat4 out(1.0f);
+  for (int c = 0; c < 4; ++c) {
+    glm::vec3 v = glm::vec3(a[0]) * b[c][0] + glm::vec3(a[1]) * b[c][1] + glm::vec3(a[2]) * b[c][2];
+    if (c == 3) v += glm::vec3(a[3]);
+    out[c] = glm::vec4(v, c == 3 ? 1.0f : 0.0f);
+  }
+  return out;
+}
+
 }  // namespace
 
 void QuantizedPose::Resize(const RigCodec& rig) {
@@ -306,21 +362,30 @@ WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const Quantized
     const int j = rig.order[i];
     const int p = rig.parents[j];
     const glm::mat4 target = in.palette[j] * rig.binds[j];  // X_j, mesh space
-    const glm::dmat4 parent = p >= 0 ? glm::dmat4(joint_mesh[p]) : glm::dmat4(1.0);
-    const glm::dmat4 relative = glm::inverse(parent) * glm::dmat4(target);
+    const glm::dmat4 relative =
+        p >= 0 ? AffineInverse(joint_mesh[p]) * glm::dmat4(target) : glm::dmat4(target);
     const int preferred = previous != nullptr ? previous->joints[j].rotation_index : -1;
     if (!QuantizeJoint(rig, j, relative, preferred, out.joints[j])) {
       return WireError::kNotRepresentable;
     }
     // Joint error bound: |dT| + ||dA||_F * L_j bounds the error of every vertex skinned to j.
     const float lever = rig.lever_arms.empty() ? 0.0f : rig.lever_arms[j];
-    auto rebuild = [&](const QuantizedJoint& q, glm::mat4& rebuilt) {
-      rebuilt = p >= 0 ? joint_mesh[p] * DequantizeJoint(rig, j, q) : DequantizeJoint(rig, j, q);
+    // Error of a candidate. The Frobenius norm bounds the spectral norm from above, so when
+    // that cheap bound already meets the tolerance the exact (costly) norm cannot change any
+    // decision below; `exact` forces it where candidates are compared with each other.
+    auto rebuild = [&](const QuantizedJoint& q, glm::mat4& rebuilt, bool exact) {
+      rebuilt = p >= 0 ? AffineProduct(joint_mesh[p], DequantizeJoint(rig, j, q))
+                       : DequantizeJoint(rig, j, q);
       const glm::mat3 d(glm::mat3(rebuilt) - glm::mat3(target));
-      return glm::length(glm::vec3(rebuilt[3]) - glm::vec3(target[3])) + SpectralNorm(d) * lever;
+      const float translation_error = glm::length(glm::vec3(rebuilt[3]) - glm::vec3(target[3]));
+      if (!exact) {
+        const float cheap = translation_error + FrobeniusNormBound(d) * lever;
+        if (cheap <= rig.tolerance) return cheap;
+      }
+      return translation_error + SpectralNorm(d) * lever;
     };
     glm::mat4 rebuilt;
-    float error = rebuild(out.joints[j], rebuilt);
+    float error = rebuild(out.joints[j], rebuilt, false);
     // Rare: rounding each component to nearest can leave the joint just over its bound (the
     // step analysis is not worst-case tight); search the neighbouring rotation lattice points.
     if (!(error <= rig.tolerance)) {
@@ -332,7 +397,7 @@ WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const Quantized
         candidate.rotation[2] += d / 9 - 1;
         if (!InRange(candidate)) continue;
         glm::mat4 candidate_rebuilt;
-        const float candidate_error = rebuild(candidate, candidate_rebuilt);
+        const float candidate_error = rebuild(candidate, candidate_rebuilt, true);
         if (candidate_error < error) {
           out.joints[j] = candidate;
           rebuilt = candidate_rebuilt;
@@ -349,7 +414,7 @@ WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const Quantized
       std::memcpy(sticky.scale, previous->joints[j].scale, sizeof(sticky.scale));
       if (!(sticky == out.joints[j])) {
         glm::mat4 sticky_rebuilt;
-        const float sticky_error = rebuild(sticky, sticky_rebuilt);
+        const float sticky_error = rebuild(sticky, sticky_rebuilt, false);
         if (sticky_error <= rig.tolerance) {
           out.joints[j] = sticky;
           rebuilt = sticky_rebuilt;
@@ -428,17 +493,17 @@ WireError WriteCompactBlock(const RigCodec& rig, uint32_t entity_id, const Quant
     }
   }
   // One bit per block: does any joint's scale differ from its prediction?
+  const PredictionAges ages(age_a, gap_b);
   bool scale_present = false;
   for (int i = range.first; i < range.first + range.count && !scale_present; ++i) {
     const int j = rig.order[i];
-    const JointPrediction pred = PredictJoint(rig, j, base, age_a, gap_b);
-    for (int k = 0; k < 3; ++k) scale_present |= current.joints[j].scale[k] != pred.scale[k];
+    scale_present = ScaleDiffers(rig, j, current.joints[j], base, ages);
   }
   w.Bits(scale_present ? 1 : 0, 1);
   for (int i = range.first; i < range.first + range.count; ++i) {
     const int j = rig.order[i];
     const QuantizedJoint& q = current.joints[j];
-    const JointPrediction pred = PredictJoint(rig, j, base, age_a, gap_b);
+    const JointPrediction pred = PredictJoint(rig, j, base, ages);
     const bool same_index = q.rotation_index == pred.rotation_index;
     static constexpr int64_t kZero[3] = {0, 0, 0};
     int64_t rot[3], trans[3], scale[3];
@@ -601,9 +666,10 @@ WireError DecodeCompactBlock(const RigCodec& rig, const BlockHeader& h, uint32_t
   }
   uint32_t scale_present = 0;
   if (!r.Bits(scale_present, 1)) return r.error();
+  const PredictionAges ages(h.age_a, h.gap_b);
   for (int i = range.first; i < range.first + range.count; ++i) {
     const int j = rig.order[i];
-    const JointPrediction pred = PredictJoint(rig, j, base, h.age_a, h.gap_b);
+    const JointPrediction pred = PredictJoint(rig, j, base, ages);
     QuantizedJoint& q = out.joints[j];
     uint32_t changed = 0;
     if (!r.Bits(changed, 1)) return r.error();

@@ -1,5 +1,6 @@
 #include "protocol/wire.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 
@@ -233,6 +234,21 @@ bool ByteReader::View(std::span<const uint8_t>& view, size_t size) {
 
 // ---- BitWriter / BitReader ----
 
+namespace {
+
+// Reverses the low `bits` bits of v (1 <= bits <= 32): gamma codes are written top bit first
+// into an LSB-first stream.
+uint32_t ReverseLow(uint32_t v, int bits) {
+  v = ((v >> 1) & 0x55555555u) | ((v & 0x55555555u) << 1);
+  v = ((v >> 2) & 0x33333333u) | ((v & 0x33333333u) << 2);
+  v = ((v >> 4) & 0x0F0F0F0Fu) | ((v & 0x0F0F0F0Fu) << 4);
+  v = ((v >> 8) & 0x00FF00FFu) | ((v & 0x00FF00FFu) << 8);
+  v = (v >> 16) | (v << 16);
+  return v >> (32 - bits);
+}
+
+}  // namespace
+
 bool BitWriter::Bits(uint32_t value, int bits) {
   if (error_ != WireError::kNone) return false;
   if (bits == 0) return true;
@@ -240,12 +256,19 @@ bool BitWriter::Bits(uint32_t value, int bits) {
     error_ = WireError::kBufferFull;
     return false;
   }
-  for (int i = 0; i < bits; ++i) {
+  // Whole byte-aligned chunks instead of single bits; a byte is cleared when first touched.
+  uint64_t v = static_cast<uint64_t>(value) & ((uint64_t{1} << bits) - 1u);
+  int left = bits;
+  while (left > 0) {
     const size_t byte = bit_pos_ >> 3;
     const int shift = static_cast<int>(bit_pos_ & 7);
-    if (shift == 0) out_[byte] = 0;
-    out_[byte] = static_cast<uint8_t>(out_[byte] | (((value >> i) & 1u) << shift));
-    ++bit_pos_;
+    const int take = std::min(8 - shift, left);
+    const uint32_t kept = shift == 0 ? 0u : out_[byte];
+    out_[byte] =
+        static_cast<uint8_t>(kept | ((static_cast<uint32_t>(v) & ((1u << take) - 1u)) << shift));
+    v >>= take;
+    left -= take;
+    bit_pos_ += static_cast<size_t>(take);
   }
   return true;
 }
@@ -256,11 +279,9 @@ bool BitWriter::Gamma(uint32_t value) {
     return false;
   }
   const int n = std::bit_width(value) - 1;
-  if (!Bits(0, n)) return false;
-  for (int i = n; i >= 0; --i) {
-    if (!Bits((value >> i) & 1u, 1)) return false;
-  }
-  return true;
+  const uint32_t top_first = ReverseLow(value, n + 1);
+  if (2 * n + 1 <= 32) return Bits(top_first << n, 2 * n + 1);  // n zeros, then the value
+  return Bits(0, n) && Bits(top_first, n + 1);
 }
 
 size_t BitWriter::Finish() {
@@ -271,13 +292,18 @@ size_t BitWriter::Finish() {
 bool BitReader::Bits(uint32_t& value, int bits) {
   if (error_ != WireError::kNone) return false;
   if (bit_pos_ + static_cast<size_t>(bits) > in_.size() * 8) return Fail(WireError::kTruncated);
-  uint32_t v = 0;
-  for (int i = 0; i < bits; ++i) {
-    const uint32_t bit = (in_[bit_pos_ >> 3] >> (bit_pos_ & 7)) & 1u;
-    v |= bit << i;
-    ++bit_pos_;
+  uint64_t v = 0;
+  int got = 0;
+  while (got < bits) {
+    const int shift = static_cast<int>(bit_pos_ & 7);
+    const int take = std::min(8 - shift, bits - got);
+    const uint32_t chunk =
+        (static_cast<uint32_t>(in_[bit_pos_ >> 3]) >> shift) & ((1u << take) - 1u);
+    v |= static_cast<uint64_t>(chunk) << got;
+    got += take;
+    bit_pos_ += static_cast<size_t>(take);
   }
-  value = v;
+  value = static_cast<uint32_t>(v);
   return true;
 }
 
@@ -289,12 +315,14 @@ bool BitReader::Gamma(uint32_t& value, int max_log2) {
     if (bit == 1) break;
     if (++zeros > max_log2) return Fail(WireError::kOutOfRange);
   }
-  uint32_t v = 1;
-  for (int i = 0; i < zeros; ++i) {
-    if (!Bits(bit, 1)) return false;
-    v = (v << 1) | bit;
+  if (zeros == 0) {
+    value = 1;
+    return true;
   }
-  value = v;
+  if (zeros > 31) return Fail(WireError::kOutOfRange);
+  uint32_t low = 0;
+  if (!Bits(low, zeros)) return false;
+  value = (1u << zeros) | ReverseLow(low, zeros);
   return true;
 }
 

@@ -4,6 +4,7 @@
 //               the ack arriving 3 ticks after a frame was sent (counter bytes_per_joint_tick;
 //               also max_error_of_bound = max skinned-vertex error / (1e-4 * H)).
 //   BM_Encode:  ns per joint to quantise (compact) + write one block against two baselines.
+//   BM_QuantizePose / BM_WriteCompactBlock: the per-entity and per-client halves of BM_Encode.
 //   BM_Decode:  ns per joint to decode that block + rebuild the palette.
 #include <benchmark/benchmark.h>
 
@@ -158,6 +159,46 @@ void BM_EncodeCompact(benchmark::State& state) {
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_EncodeCompact)->DenseRange(0, 2);
+
+// The two halves of BM_EncodeCompact: the per-entity-per-tick part (shared by every
+// subscriber) and the per-(client, entity) part.
+void BM_QuantizePose(benchmark::State& state) {
+  CodecCase c;
+  if (!c.Prepare(static_cast<int>(state.range(0)))) {
+    state.SkipWithError("asset missing");
+    return;
+  }
+  PoseInput in;
+  in.tick = 100;
+  in.palette = c.palette;
+  in.morph_weights = c.morphs;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(QuantizePose(c.rig->codec(), in, &c.a, c.scratch, c.current));
+  }
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * c.rig->num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.SetLabel(kAssets[state.range(0)]);
+}
+BENCHMARK(BM_QuantizePose)->DenseRange(0, 2);
+
+void BM_WriteCompactBlock(benchmark::State& state) {
+  CodecCase c;
+  if (!c.Prepare(static_cast<int>(state.range(0)))) {
+    state.SkipWithError("asset missing");
+    return;
+  }
+  for (auto _ : state) {
+    size_t written = 0;
+    WriteCompactBlock(c.rig->codec(), 1, c.current, {&c.a, &c.b}, {}, c.block, written);
+    benchmark::DoNotOptimize(written);
+  }
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * c.rig->num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.SetLabel(kAssets[state.range(0)]);
+}
+BENCHMARK(BM_WriteCompactBlock)->DenseRange(0, 2);
 
 void BM_DecodeCompact(benchmark::State& state) {
   CodecCase c;

@@ -1,0 +1,19 @@
+# Browser client test: node + playwright-core (tests/package.json) driving Debian's chromium
+# against a test posecastd with --http. Skips (exit 77) when chromium, node, playwright-core or
+# websocketpp are missing, unless CI=true, where that is a failure.
+find_program(POSECAST_NODE node)
+set(POSECAST_WEB_MISSING "")
+if(NOT POSECAST_NODE)
+  set(POSECAST_WEB_MISSING "node is not installed")
+elseif(NOT TARGET posecast_web OR NOT TARGET posecastd)
+  set(POSECAST_WEB_MISSING "posecastd was built without websocketpp (libwebsocketpp-dev)")
+endif()
+if(POSECAST_WEB_MISSING)
+  add_test(NAME web_viewer COMMAND sh -c
+           "echo 'web_viewer: ${POSECAST_WEB_MISSING}'; [ \"$CI\" = true ] && exit 1; exit 77")
+else()
+  add_test(NAME web_viewer
+           COMMAND "${POSECAST_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/web_test.mjs"
+                   "$<TARGET_FILE:posecastd>" "${CMAKE_CURRENT_BINARY_DIR}/web_viewer.png")
+endif()
+set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)

@@ -7,6 +7,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "anim/blending_job.h"
@@ -87,6 +88,15 @@ class GraphInstance {
   // FNV-1a 64 over the palette: per joint in skin order, its 3x4 (top three rows of each column,
   // column by column) as float32 little-endian bytes.
   uint64_t PoseHash() const;
+
+  // The whole runtime state (tick, parameters with smoothing state, trigger ages, machine
+  // stacks) as a versioned byte string; format and guarantees in anim/graph/snapshot.h.
+  // Allocates: call between ticks, not inside them.
+  std::string Snapshot() const;
+  // Replaces the runtime state with a Snapshot() of an instance of the same graph and rig.
+  // The bytes are untrusted: on any problem returns false with *error set and leaves this
+  // instance unchanged. The next Tick() continues exactly as the snapshotted instance would.
+  bool Restore(std::string_view bytes, std::string* error);
 
  private:
   void SmoothParams();

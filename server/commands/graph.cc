@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -32,7 +33,8 @@ int Usage() {
                "usage: posecast graph check FILE|default [--rig PATH]\n"
                "       posecast graph show default\n"
                "       posecast graph run FILE|default --ticks N [--inputs F.jsonl] "
-               "[--rig PATH]\n");
+               "[--rig PATH]\n"
+               "                              [--snapshot-at K [--restore]]\n");
   return 2;
 }
 
@@ -216,9 +218,28 @@ int RunRun(Args args) {
   if (args.empty()) return Usage();
   std::string_view rig, inputs_path;
   int64_t ticks = -1;
+  int64_t snapshot_at = -1;  // snapshot after this tick (--snapshot-at)
+  bool restore_fresh = false;  // --restore: continue in a new instance restored from it
+  auto parse_count = [](std::string_view flag, std::string_view arg, int64_t* out) {
+    const std::string text(arg);
+    char* end = nullptr;
+    *out = std::strtoll(text.c_str(), &end, 10);
+    if (end == text.c_str() || *end != '\0' || *out < 0 || *out > 100000000) {
+      std::fprintf(stderr, "posecast graph run: %.*s needs a count, got '%s'\n",
+                   static_cast<int>(flag.size()), flag.data(), text.c_str());
+      return false;
+    }
+    return true;
+  };
   for (size_t i = 1; i < args.size(); ++i) {
+    if (args[i] == "--restore") {
+      restore_fresh = true;
+      continue;
+    }
     if (i + 1 >= args.size()) return Usage();
-    if (args[i] == "--rig") {
+    if (args[i] == "--snapshot-at") {
+      if (!parse_count("--snapshot-at", args[++i], &snapshot_at)) return 2;
+    } else if (args[i] == "--rig") {
       rig = args[++i];
     } else if (args[i] == "--inputs") {
       inputs_path = args[++i];
@@ -234,7 +255,7 @@ int RunRun(Args args) {
       return Usage();
     }
   }
-  if (ticks < 0) return Usage();
+  if (ticks < 0 || (restore_fresh && snapshot_at < 0)) return Usage();
   std::vector<InputLine> inputs;
   if (!inputs_path.empty() && !ReadInputs(std::string(inputs_path), &inputs)) return 1;
   const LoadResult result = LoadNamedGraph(args[0], rig);
@@ -243,14 +264,24 @@ int RunRun(Args args) {
       std::fprintf(stderr, "%s\n", problem.c_str());
     return 1;
   }
-  graph::GraphInstance instance(result.graph);
+  auto instance = std::make_unique<graph::GraphInstance>(result.graph);
   size_t next_input = 0;
   for (int64_t tick = 0; tick < ticks; ++tick) {
     while (next_input < inputs.size() && inputs[next_input].tick <= tick) {
-      ApplyInput(inputs[next_input++], instance);
+      ApplyInput(inputs[next_input++], *instance);
     }
-    instance.Tick();
-    std::printf("%s\n", TickLine(instance).c_str());
+    instance->Tick();
+    std::printf("%s\n", TickLine(*instance).c_str());
+    if (tick == snapshot_at) {
+      // Without --restore the snapshot goes back into the same instance (a decode check).
+      const std::string bytes = instance->Snapshot();
+      if (restore_fresh) instance = std::make_unique<graph::GraphInstance>(result.graph);
+      std::string error;
+      if (!instance->Restore(bytes, &error)) {
+        std::fprintf(stderr, "posecast graph run: %s\n", error.c_str());
+        return 1;
+      }
+    }
   }
   return 0;
 }

@@ -1,0 +1,7 @@
+# Snapshots of graph instances (anim/graph/snapshot.h) and IK jobs (anim/two_bone_ik_job.h).
+posecast_add_test(graph_snapshot_test SOURCES graph_snapshot_test.cc LIBS posecast_graph)
+if(TARGET posecast)
+  add_dependencies(graph_snapshot_test posecast)  # the tool test runs build/server/posecast
+endif()
+posecast_add_test(ik_two_bone_test SOURCES ik_two_bone_test.cc LIBS posecast::anim)
+posecast_add_test(ik_aim_test SOURCES ik_aim_test.cc LIBS posecast::anim)

@@ -3,7 +3,9 @@
 // baselines a block names, and splits into pieces that decode independently.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 
 #include "protocol/frame.h"
 #include "tests/protocol/stream_sim.h"
@@ -16,6 +18,81 @@ using testing::MakeSyntheticRig;
 using testing::SimulateStream;
 using testing::StreamConfig;
 using testing::SyntheticRig;
+
+// Reference bit packing straight from PROTOCOL.md §2: bits fill each byte from its least
+// significant bit; a gamma code is floor(log2 v) zeros, then v's bits from the top one down.
+struct ReferenceBits {
+  std::vector<uint8_t> bytes;
+  size_t pos = 0;
+  void Bit(uint32_t b) {
+    if (pos % 8 == 0) bytes.push_back(0);
+    bytes.back() = static_cast<uint8_t>(bytes.back() | ((b & 1u) << (pos % 8)));
+    ++pos;
+  }
+  void Bits(uint32_t v, int n) {
+    for (int i = 0; i < n; ++i) Bit(v >> i);
+  }
+  void Gamma(uint32_t v) {
+    int top = 31;
+    while (((v >> top) & 1u) == 0) --top;
+    for (int i = 0; i < top; ++i) Bit(0);
+    for (int i = top; i >= 0; --i) Bit(v >> i);
+  }
+};
+
+TEST(BitCoding, MatchesReferencePackingAndRoundTrips) {
+  uint64_t state = 0x9E3779B97F4A7C15ull;
+  auto next = [&]() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return static_cast<uint32_t>(state >> 16);
+  };
+  for (int round = 0; round < 200; ++round) {
+    ReferenceBits ref;
+    std::vector<uint8_t> buffer(4096);
+    BitWriter w(buffer);
+    struct Item {
+      bool gamma;
+      uint32_t value;
+      int bits;
+    };
+    std::vector<Item> items;
+    for (int i = 0; i < 60; ++i) {
+      const uint32_t r = next();
+      const int bits = static_cast<int>(next() % 33);
+      if (r % 3 == 0) {
+        // Gamma values of every length, including those over 16 bits (codes longer than 32).
+        const uint32_t v = std::max<uint32_t>(1u, next() >> (next() % 32));
+        items.push_back({true, v, 0});
+        ref.Gamma(v);
+        ASSERT_TRUE(w.Gamma(v));
+      } else {
+        const uint32_t v = next();
+        items.push_back({false, v, bits});
+        ref.Bits(v, bits);
+        ASSERT_TRUE(w.Bits(v, bits));
+      }
+    }
+    const size_t used = w.Finish();
+    ASSERT_EQ(used, ref.bytes.size());
+    ASSERT_EQ(w.bits_written(), ref.pos);
+    EXPECT_TRUE(std::equal(ref.bytes.begin(), ref.bytes.end(), buffer.begin()));
+    BitReader r(std::span<const uint8_t>(buffer.data(), used));
+    for (const Item& item : items) {
+      uint32_t got = 0;
+      if (item.gamma) {
+        ASSERT_TRUE(r.Gamma(got, 31));
+        EXPECT_EQ(got, item.value);
+      } else {
+        ASSERT_TRUE(r.Bits(got, item.bits));
+        const uint32_t mask = item.bits == 32 ? 0xFFFFFFFFu : (1u << item.bits) - 1u;
+        EXPECT_EQ(got, item.value & mask);
+      }
+    }
+    EXPECT_TRUE(r.FinishExact());
+  }
+}
 
 struct Fixture {
   SyntheticRig rig = MakeSyntheticRig();

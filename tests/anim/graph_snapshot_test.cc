@@ -82,13 +82,24 @@ TEST(GraphSnapshot, RestoreAtAnyTickContinuesBitForBit) {
 }
 
 TEST(GraphSnapshot, KeepsSmoothingStateAndPendingTriggers) {
-  const auto g = DefaultGraph();
+  // The default graph with `speed` smoothed, so the smoothed value lags its target.
+  std::string text(DefaultGraphToml());
+  const std::string range = "range = [0.0, 8.0]\n";
+  const size_t at = text.find(range);
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at + range.size(), "smooth_seconds = 0.2\n");
+  const auto g = LoadGraphWithRig(text, "smoothed.graph.toml", ".", "").graph;
   ASSERT_NE(g, nullptr);
   GraphInstance a(g);
   a.Tick();
   a.SetFloat(g->FindParam("speed"), 3.0f);
+  a.Tick();
+  a.Tick();
+  // Mid-way: the smoothed value is between the default 0 and the target 3.
+  EXPECT_GT(a.param_value(g->FindParam("speed")).x, 0.0f);
+  EXPECT_LT(a.param_value(g->FindParam("speed")).x, 3.0f);
   a.Fire(g->FindParam("wave"));
-  const std::string bytes = a.Snapshot();  // inputs set, not yet applied by a tick
+  const std::string bytes = a.Snapshot();  // the trigger is not yet seen by a tick
   GraphInstance b(g);
   std::string error;
   ASSERT_TRUE(b.Restore(bytes, &error)) << error;

@@ -18,3 +18,8 @@ target_link_libraries(posecast PRIVATE posecast::anim nlohmann_json::nlohmann_js
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt")
   add_subdirectory(daemon)
 endif()
+
+# Browser transport for posecastd (server/web/: websocketpp HTTP + WebSocket, --http).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt")
+  add_subdirectory(web)
+endif()

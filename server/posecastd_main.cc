@@ -1,9 +1,10 @@
 // posecastd: the fixed-tick animation daemon. Flags (relied on by checks outside the project):
 //   posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR] [--config FILE]
-//             [--for DURATION]
+//             [--for DURATION] [--http HOST:PORT]
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -11,12 +12,15 @@
 #include "server/daemon/config.h"
 #include "server/daemon/log.h"
 #include "server/daemon/server.h"
+#ifdef POSECAST_HAVE_WEB
+#include "server/web/web_server.h"
+#endif
 
 namespace {
 
 constexpr const char* kUsage =
     "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
-    "                 [--config FILE] [--for DURATION]\n"
+    "                 [--config FILE] [--for DURATION] [--http HOST:PORT]\n"
     "\n"
     "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
     "streams joint palettes to clients over TCP.\n"
@@ -28,6 +32,8 @@ constexpr const char* kUsage =
     "  --config FILE        TOML config: rigs, graphs, entities, listen addresses, tick rate,\n"
     "                       tokens, limits (re-read on SIGHUP)\n"
     "  --for DURATION       run that long (e.g. 10s, 2m, 500ms), print tick statistics, exit 0\n"
+    "  --http HOST:PORT     serve the browser viewer at http://HOST:PORT/ and the protocol over\n"
+    "                       WebSocket at /ws (default: off)\n"
     "  --help               print this help and exit\n"
     "\n"
     "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
@@ -43,7 +49,7 @@ int Usage(const char* problem) {
 
 int main(int argc, char** argv) {
   using namespace posecast::daemon;
-  std::optional<std::string> listen, metrics, state_dir, config_path, for_text;
+  std::optional<std::string> listen, metrics, state_dir, config_path, for_text, http;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     if (arg == "--help" || arg == "-h") {
@@ -61,6 +67,7 @@ int main(int argc, char** argv) {
     else if (arg == "--state-dir") ok = value(state_dir);
     else if (arg == "--config") ok = value(config_path);
     else if (arg == "--for") ok = value(for_text);
+    else if (arg == "--http") ok = value(http);
     else return Usage(("unknown argument '" + std::string(arg) + "'").c_str());
     if (!ok) return Usage(("missing value for " + std::string(arg)).c_str());
   }
@@ -85,6 +92,13 @@ int main(int argc, char** argv) {
     config.metrics = m;
   }
   if (state_dir) config.state_dir = *state_dir;
+  HostPort http_address;
+  if (http && !ParseHostPort(*http, &http_address)) {
+    return Usage(("--http: expected HOST:PORT, got '" + *http + "'").c_str());
+  }
+#ifndef POSECAST_HAVE_WEB
+  if (http) return Usage("--http: this posecastd was built without websocketpp");
+#endif
   int64_t for_ns = 0;
   if (for_text && !ParseDuration(*for_text, &for_ns)) {
     return Usage(("--for: expected a duration such as 10s or 2m, got '" + *for_text + "'").c_str());
@@ -101,5 +115,35 @@ int main(int argc, char** argv) {
     log.Flush();
     return 1;
   }
+#ifdef POSECAST_HAVE_WEB
+  // The browser transport bridges each WebSocket to a session on the client listener.
+  std::unique_ptr<posecast::web::WebServer> web;
+  if (http) {
+    auto loopback = [](const std::string& host) {
+      return host.empty() || host == "0.0.0.0" || host == "::" || host == "localhost"
+                 ? std::string("127.0.0.1")
+                 : host;
+    };
+    posecast::web::WebServerOptions options;
+    options.http_host = http_address.host == "localhost" ? "127.0.0.1" : http_address.host;
+    options.http_port = http_address.port;
+    options.daemon_host = loopback(server.config().listen.host);
+    options.daemon_port = server.listen_port();
+    options.log = [&log](const std::string& line) { log.Printf("posecastd: %s", line.c_str()); };
+    web = std::make_unique<posecast::web::WebServer>(std::move(options));
+    std::string error;
+    if (!web->Start(&error)) {
+      log.Printf("posecastd: %s", error.c_str());
+      log.Flush();
+      return 1;
+    }
+    log.Printf("posecastd: http on %s:%u (web viewer at /, WebSocket at /ws)",
+               http_address.host.c_str(), static_cast<unsigned>(web->port()));
+  }
+  const int status = server.Run(for_ns);
+  if (web) web->Stop();
+  return status;
+#else
   return server.Run(for_ns);
+#endif
 }

@@ -107,8 +107,7 @@ bool TwoBoneIkJob::Run() const {
 
   // Law of cosines for the angle at the start joint.
   const float cos_start =
-      d > kEpsilon ? std::clamp((l1 * l1 + d * d - l2 * l2) / (2.0f * l1 * d), -1.0f, 1.0f)
-                   : 1.0f;
+      d > kEpsilon ? std::clamp((l1 * l1 + d * d - l2 * l2) / (2.0f * l1 * d), -1.0f, 1.0f) : 1.0f;
   const float sin_start = std::sqrt(std::max(0.0f, 1.0f - cos_start * cos_start));
   const glm::vec3 new_b = a + l1 * (cos_start * dir + sin_start * bend);
   const glm::vec3 new_c = a + d * dir;

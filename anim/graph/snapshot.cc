@@ -271,8 +271,8 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
   }
   uint64_t declared_triggers = 0;
   for (const ParamDef& p : g.params) {
-    if (p.signature.type == ValueType::kTrigger) declared_triggers |= uint64_t{1}
-                                                                      << p.signature.trigger_bit;
+    if (p.signature.type == ValueType::kTrigger)
+      declared_triggers |= uint64_t{1} << p.signature.trigger_bit;
   }
   const uint64_t pending = r.U64();
   std::vector<int32_t> ages(kMaxTriggers);

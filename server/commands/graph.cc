@@ -218,7 +218,7 @@ int RunRun(Args args) {
   if (args.empty()) return Usage();
   std::string_view rig, inputs_path;
   int64_t ticks = -1;
-  int64_t snapshot_at = -1;  // snapshot after this tick (--snapshot-at)
+  int64_t snapshot_at = -1;    // snapshot after this tick (--snapshot-at)
   bool restore_fresh = false;  // --restore: continue in a new instance restored from it
   auto parse_count = [](std::string_view flag, std::string_view arg, int64_t* out) {
     const std::string text(arg);

@@ -103,8 +103,7 @@ TEST(AimIk, DegenerateTargetsGiveIdentity) {
   EXPECT_EQ(c, glm::quat(1, 0, 0, 0));
   job.target = {1, 2, -5};  // straight behind: a half turn about some perpendicular axis
   ASSERT_TRUE(job.Run());
-  EXPECT_TRUE(std::isfinite(c.w) && std::isfinite(c.x) && std::isfinite(c.y) &&
-              std::isfinite(c.z));
+  EXPECT_TRUE(std::isfinite(c.w) && std::isfinite(c.x) && std::isfinite(c.y) && std::isfinite(c.z));
   EXPECT_NEAR(glm::angle(c), glm::pi<float>(), 1e-3f);
   job.forward = glm::vec3(0.0f);
   EXPECT_FALSE(job.Validate());

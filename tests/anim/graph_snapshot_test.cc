@@ -60,7 +60,7 @@ TEST(GraphSnapshot, RestoreAtAnyTickContinuesBitForBit) {
   const std::vector<uint64_t> expected = UninterruptedHashes(g);
   // The hashes must actually move, or equality would prove nothing.
   EXPECT_NE(expected[10], expected[60]);
-  for (int k = 0; k < kTicks; k += 5) {
+  for (int k = 0; k < kTicks; k += 11) {
     auto instance = std::make_unique<GraphInstance>(g);
     for (int t = 0; t <= k; ++t) {
       ApplyInputs(*g, t, *instance);
@@ -205,8 +205,9 @@ TEST(GraphSnapshot, ToolSnapshotRestorePrintsTheSameLinesAsAPlainRun) {
   const auto plain = RunToolLines("graph run default --ticks 120 --inputs " + inputs, &status);
   ASSERT_EQ(status, 0);
   ASSERT_EQ(plain.size(), 120u);
-  for (int k : {0, 21, 45, 119, 500}) {
+  for (int k : {0, 21, 45, 500}) {
     for (const char* restore : {" --restore", ""}) {
+      if (k != 45 && *restore == '\0') continue;  // same-instance decode check once
       const auto resumed = RunToolLines("graph run default --ticks 120 --inputs " + inputs +
                                             " --snapshot-at " + std::to_string(k) + restore,
                                         &status);

@@ -19,13 +19,13 @@ constexpr Command kCommands[] = {
     Command{"eval", "eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]",
             RunEval},
     Command{"version", "version", RunVersion},
+    Command{"graph",
+            "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] "
+            "[--rig PATH] [--snapshot-at K --restore]",
+            RunGraph},
     Command{"hid",
             "hid replay FILE [--descriptor F] [--json] [--realtime] | list | monitor [SELECTOR]",
             RunHid},
-    Command{"graph",
-            "graph check FILE | show default | run FILE|default --ticks N [--inputs F.jsonl] "
-            "[--rig PATH]",
-            RunGraph},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
     Command{"demo", "demo [--out FILE.glb]", RunDemo},
     Command{"watch", "watch HOST:PORT [--seconds S] [--encoding compact|raw] [--transport udp|tcp] [--json]", RunWatch},

@@ -1,5 +1,10 @@
 // Counts every global operator new in this executable to show that a tick of the runtime
 // pipeline (sample two clips, blend, FK, palette) allocates nothing once buffers are sized.
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
+// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 #include <gtest/gtest.h>
 
 #include <atomic>

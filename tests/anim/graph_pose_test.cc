@@ -1,4 +1,9 @@
 // Poses: blend-space weights, masks, additive layers, no allocation per tick, determinism.
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
+// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 #include <gtest/gtest.h>
 
 #include <atomic>

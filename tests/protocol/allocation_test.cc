@@ -1,6 +1,11 @@
 // The per-tick codec path allocates nothing once its buffers are sized: quantise, write a
 // compact block against two baselines, read it back, decode, rebuild the palette, store the
 // pose in the receiver's history (counted with a replaced global operator new).
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
+// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 #include <gtest/gtest.h>
 
 #include <atomic>

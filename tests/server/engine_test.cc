@@ -1,5 +1,10 @@
 // Engine on simulated time: evaluation, encoding into outboxes and decoding with the client
 // library's codecs, control commands, slow subscribers, allocation-free ticks.
+#if defined(__GNUC__) && !defined(__clang__)
+// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
+// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 #include <gtest/gtest.h>
 
 #include <atomic>

@@ -11,15 +11,21 @@ target_compile_definitions(posecast_test_support INTERFACE
   POSECAST_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(posecast_test_support INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}")
 
-# posecast_add_test(NAME SOURCES a.cc b.cc LIBS lib...)
+# posecast_add_test(NAME SOURCES a.cc b.cc LIBS lib... [ENV_MOD "VAR=op:value"])
+# ENV_MOD is a ctest ENVIRONMENT_MODIFICATION for every test of the executable.
 function(posecast_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "ENV_MOD" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   posecast_defaults(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} posecast_test_support GTest::gtest
                         GTest::gmock GTest::gtest_main Threads::Threads)
+  set(env_mod "")
+  if(ARG_ENV_MOD)
+    set(env_mod ENVIRONMENT_MODIFICATION "${ARG_ENV_MOD}")
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "POSECAST_BINARY_DIR=${PROJECT_BINARY_DIR}")
+                       PROPERTIES ENVIRONMENT "POSECAST_BINARY_DIR=${PROJECT_BINARY_DIR}"
+                       ${env_mod})
 endfunction()
 
 if(POSECAST_BUILD_TESTS AND NOT POSECAST_FUZZ)

@@ -158,8 +158,9 @@ void InputHub::ScanOnce() {
         std::lock_guard lock(slot->state_mutex);
         slot->device_path = device.path;
       }
+      // Init-capture: clang 14 cannot capture a structured binding by name.
       slot->reader = std::thread([this, s = slot.get(), c = std::move(connection),
-                                  device]() mutable { ReadLoop(s, std::move(c), device); });
+                                  d = device]() mutable { ReadLoop(s, std::move(c), d); });
       break;
     }
   }

@@ -139,6 +139,9 @@ struct GraphDef {
   std::vector<MachineSlotDef> machine_slots;
   std::vector<int> layer_slot;  // machine slot of each layer's root
   int pose_buffers = 0;         // scratch poses an instance needs (computed at load)
+  // Joint overrides (GraphInstance::SetJointOverride): weight per skeleton slot from the mask
+  // named by the top-level `override_mask`; empty = every joint may be overridden at weight 1.
+  std::vector<float> override_mask;
   std::shared_ptr<const Rig> rig;
 
   int FindParam(std::string_view name) const;

@@ -40,6 +40,8 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
   blend_weights_.assign(most_samples, 0.0f);
   blend_layers_.resize(most_samples);
   models_.resize(slots);
+  overrides_.resize(slots);
+  override_set_.assign(slots, 0);
   palette_.resize(skeleton_->num_joints());
   events_.resize(kMaxEventsPerTick);
   const size_t transitions_cap =
@@ -135,6 +137,50 @@ SetStatus GraphInstance::Fire(int param) {
 bool GraphInstance::trigger_pending(int param) const {
   const ParamSignature& sig = graph_->params[param].signature;
   return sig.type == ValueType::kTrigger && (pending_triggers_ >> sig.trigger_bit & 1) != 0;
+}
+
+SetStatus GraphInstance::SetJointOverride(int joint, const JointOverride& value) {
+  if (joint < 0 || joint >= skeleton_->num_slots()) return SetStatus::kUnknown;
+  SetStatus status = SetStatus::kOk;
+  JointOverride v = value;
+  if (!std::isfinite(v.weight)) {
+    v.weight = 0.0f;
+    status = SetStatus::kClamped;
+  } else if (v.weight < 0.0f || v.weight > 1.0f) {
+    v.weight = std::clamp(v.weight, 0.0f, 1.0f);
+    status = SetStatus::kClamped;
+  }
+  const float len2 = glm::dot(v.rotation, v.rotation);
+  if (!std::isfinite(len2) || len2 < 1e-12f) {
+    v.rotation = glm::quat(1.0f, 0.0f, 0.0f, 0.0f);
+    status = SetStatus::kClamped;
+  } else {
+    v.rotation = glm::normalize(v.rotation);
+  }
+  if (v.has_translation && !(std::isfinite(v.translation.x) && std::isfinite(v.translation.y) &&
+                             std::isfinite(v.translation.z))) {
+    v.has_translation = false;
+    v.translation = glm::vec3(0.0f);
+    status = SetStatus::kClamped;
+  }
+  overrides_[joint] = v;
+  override_set_[joint] = 1;
+  return status;
+}
+
+void GraphInstance::ClearJointOverride(int joint) {
+  if (joint < 0 || joint >= skeleton_->num_slots()) return;
+  overrides_[joint] = JointOverride{};
+  override_set_[joint] = 0;
+}
+
+void GraphInstance::ClearJointOverrides() {
+  std::fill(overrides_.begin(), overrides_.end(), JointOverride{});
+  std::fill(override_set_.begin(), override_set_.end(), uint8_t{0});
+}
+
+bool GraphInstance::has_joint_override(int joint) const {
+  return joint >= 0 && joint < skeleton_->num_slots() && override_set_[joint] != 0;
 }
 
 // Exponential approach with the half-life fixed at load: v += (target - v) * alpha.

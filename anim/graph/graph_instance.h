@@ -54,6 +54,20 @@ struct LayerReport {
 
 enum class SetStatus : uint8_t { kOk, kClamped, kWrongType, kUnknown };
 
+// A direct joint override from outside the graph (control messages, controller bindings).
+// Applied after the blend tree and procedural channels, before IK nodes: the joint's local (or
+// model-space, converted to local against the current parent) rotation -- and translation when
+// has_translation -- is slerped/lerped toward the override by weight * the graph's override mask
+// weight for that joint (default: every joint, weight 1). `joint` is a skeleton slot index (the
+// index into skeleton.names / parents).
+struct JointOverride {
+  glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};  // GLM order w,x,y,z in the constructor
+  glm::vec3 translation{0.0f};
+  bool has_translation = false;
+  bool model_space = false;
+  float weight = 1.0f;  // [0,1], clamped (kClamped)
+};
+
 class GraphInstance {
  public:
   explicit GraphInstance(std::shared_ptr<const GraphDef> graph);
@@ -66,6 +80,14 @@ class GraphInstance {
   SetStatus SetFloat(int param, float value);
   // Fires a trigger (re-firing a pending one restarts its age).
   SetStatus Fire(int param);
+
+  // Joint overrides (see JointOverride); take effect at the next tick and stay until cleared.
+  // kUnknown: bad joint index; kClamped: weight outside [0, 1] or not finite (0), or a
+  // non-finite/zero rotation (identity) or translation (not applied).
+  SetStatus SetJointOverride(int joint, const JointOverride& value);
+  void ClearJointOverride(int joint);
+  void ClearJointOverrides();
+  bool has_joint_override(int joint) const;
 
   // Evaluates the next tick. Advance(n) evaluates the tick n ticks later, as if the n - 1 ticks
   // in between were skipped: time moves by n ticks in one step, events keep their exact ticks.
@@ -101,6 +123,7 @@ class GraphInstance {
  private:
   void SmoothParams();
   void EvaluatePose();
+  void ApplyJointOverrides(std::span<anim::Transform> pose);
   void StepMachine(int slot, int64_t tick, int ticks);
   void AdvanceActive(int slot, ActiveState& active, int64_t tick, int ticks);
   double PhaseRate(const StateDef& state);
@@ -132,6 +155,8 @@ class GraphInstance {
   std::vector<int> trigger_ttl_;      // per trigger bit
   std::vector<MachineState> machines_;
   std::vector<int> transitions_this_tick_;  // per machine slot
+  std::vector<JointOverride> overrides_;    // per skeleton slot
+  std::vector<uint8_t> override_set_;       // per skeleton slot: 1 when overrides_[s] applies
 
   std::vector<anim::Transform> pose_pool_;       // graph.pose_buffers poses
   std::vector<anim::SamplingContext> sampling_;  // per ClipDef

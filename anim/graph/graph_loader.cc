@@ -21,7 +21,7 @@ namespace internal {
 void Loader::Run(const toml::table& root) {
   CheckKeys(root,
             {"format", "rig", "tick_hz", "max_transitions_per_tick", "params", "clips", "masks",
-             "layers", "machines"},
+             "layers", "machines", "override_mask"},
             "", problems_);
   if (auto format = ReadString(root, "format", "", problems_, false)) {
     if (*format != "posecast-graph/1") {
@@ -41,6 +41,14 @@ void Loader::Run(const toml::table& root) {
   ReadParams(root);
   ReadClips(root);
   ReadMasks(root);
+  if (auto mask = ReadString(root, "override_mask", "", problems_, false)) {
+    auto found = masks_.find(*mask);
+    if (found == masks_.end()) {
+      problems_.Add("override_mask", "unknown mask '" + *mask + "'");
+    } else {
+      def_->override_mask = found->second;
+    }
+  }
   // Machines are named first so layers and nested states can refer to any of them.
   if (const toml::node* node = root.get("machines")) {
     if (const toml::table* machines = node->as_table()) {

@@ -141,6 +141,7 @@ void GraphInstance::EvaluatePose() {
       }
     }
   }
+  ApplyJointOverrides(accumulated);
   anim::LocalToModelJob fk;
   fk.skeleton = skeleton_;
   fk.input = accumulated;
@@ -151,6 +152,52 @@ void GraphInstance::EvaluatePose() {
   palette.models = models_;
   palette.palette = palette_;
   palette.Run();
+}
+
+// Direct joint overrides, parents first. A model-space override is converted to local against
+// the parent's model transform as it is now (after the parent's own override), so the joint's
+// model rotation (and position) lands where asked at full weight. models_ is used as scratch
+// for the parents' model matrices and rewritten by FK afterwards.
+void GraphInstance::ApplyJointOverrides(std::span<anim::Transform> pose) {
+  const int slots = skeleton_->num_slots();
+  int last = -1;
+  bool model_space = false;
+  for (int s = 0; s < slots; ++s) {
+    if (override_set_[s] == 0) continue;
+    last = s;
+    model_space = model_space || overrides_[s].model_space;
+  }
+  if (last < 0) return;
+  const std::vector<float>& mask = graph_->override_mask;
+  for (int s = 0; s <= last; ++s) {
+    const int parent = skeleton_->parents[s];
+    if (override_set_[s] != 0) {
+      const JointOverride& o = overrides_[s];
+      const float w = mask.empty() ? o.weight : o.weight * mask[s];
+      if (w > 0.0f) {
+        anim::Transform& local = pose[s];
+        glm::quat rotation = o.rotation;
+        glm::vec3 translation = o.translation;
+        if (o.model_space && parent >= 0) {
+          const glm::mat4& pm = models_[parent];
+          // The parent's model rotation with its scale divided out (columns normalised).
+          const glm::mat3 basis(glm::normalize(glm::vec3(pm[0])), glm::normalize(glm::vec3(pm[1])),
+                                glm::normalize(glm::vec3(pm[2])));
+          rotation = glm::normalize(glm::conjugate(glm::quat_cast(basis)) * o.rotation);
+          translation = glm::vec3(glm::inverse(pm) * glm::vec4(o.translation, 1.0f));
+        }
+        local.rotation = w >= 1.0f ? rotation : anim::SlerpShortWay(local.rotation, rotation, w);
+        if (o.has_translation) {
+          local.translation =
+              w >= 1.0f ? translation : local.translation + (translation - local.translation) * w;
+        }
+      }
+    }
+    if (model_space) {
+      const glm::mat4 m = anim::ToMatrix(pose[s]);
+      models_[s] = parent >= 0 ? models_[parent] * m : m;
+    }
+  }
 }
 
 // Effective weight of each leaf state: entry i of a stack keeps u_i * prod_{j>i} (1 - u_j) of

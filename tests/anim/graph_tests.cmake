@@ -7,3 +7,5 @@ posecast_add_test(graph_tool_test SOURCES graph_tool_test.cc LIBS posecast_graph
 if(TARGET posecast)
   add_dependencies(graph_tool_test posecast)  # the test runs build/server/posecast graph ...
 endif()
+# Issue 5 (helper inert): joint overrides, procedural channels, inertialization.
+posecast_add_test(graph_override_test SOURCES graph_override_test.cc LIBS posecast_graph)

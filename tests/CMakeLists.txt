@@ -11,6 +11,11 @@ target_compile_definitions(posecast_test_support INTERFACE
   POSECAST_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(posecast_test_support INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}")
 
+# Counting global operator new/delete (tests/support/alloc_counter.h) for the allocation-free
+# tests: an object library, so its replacements are always linked in.
+add_library(posecast_alloc_counter OBJECT support/alloc_counter.cc)
+posecast_defaults(posecast_alloc_counter)
+
 # posecast_add_test(NAME SOURCES a.cc b.cc LIBS lib... [ENV_MOD "VAR=op:value"])
 # ENV_MOD is a ctest ENVIRONMENT_MODIFICATION for every test of the executable.
 function(posecast_add_test name)

@@ -1,15 +1,7 @@
 // Counts every global operator new in this executable to show that a tick of the runtime
 // pipeline (sample two clips, blend, FK, palette) allocates nothing once buffers are sized.
-#if defined(__GNUC__) && !defined(__clang__)
-// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
-// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
 #include <vector>
 
 #include "anim/blending_job.h"
@@ -17,31 +9,7 @@
 #include "anim/palette_job.h"
 #include "anim/sampling_job.h"
 #include "tests/anim/runtime_test_rigs.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-
-void* CountedAlloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t size) { return CountedAlloc(size); }
-void* operator new[](std::size_t size) { return CountedAlloc(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.h"
 
 namespace posecast::anim {
 namespace {
@@ -69,7 +37,7 @@ TEST(Allocation, NoneAcrossAThousandTicksAfterSetup) {
   layers[1].pose = run_pose;
   layers[1].joint_weights = mask;
 
-  const long before = g_allocations.load();
+  const long before = posecast::test::AllocationCount();
   bool all_ran = true;
   double checksum = 0.0;
   for (int tick = 0; tick < 1000; ++tick) {
@@ -103,14 +71,14 @@ TEST(Allocation, NoneAcrossAThousandTicksAfterSetup) {
     all_ran &= sample_walk.Run() && sample_run.Run() && blend.Run() && fk.Run() && skin.Run();
     checksum += palette.back()[3][0];
   }
-  const long after = g_allocations.load();
+  const long after = posecast::test::AllocationCount();
   EXPECT_TRUE(all_ran);
   EXPECT_EQ(after - before, 0) << "allocations during 1000 ticks";
   EXPECT_TRUE(std::isfinite(checksum));
 
   // The counter does count: one vector allocation is seen.
   std::vector<int>* probe = new std::vector<int>(3);
-  EXPECT_GE(g_allocations.load() - after, 2);
+  EXPECT_GE(posecast::test::AllocationCount() - after, 2);
   delete probe;
 }
 

@@ -1,52 +1,13 @@
 // Poses: blend-space weights, masks, additive layers, no allocation per tick, determinism.
-#if defined(__GNUC__) && !defined(__clang__)
-// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
-// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <new>
 
 #include "anim/graph/blend_space.h"
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_rig.h"
 #include "tests/anim/graph_test_rig.h"
-
-// Counting global operator new: the per-tick path must never reach it. Every non-aligned form
-// is replaced (the standard library uses the nothrow ones), all on malloc / free.
-#if defined(__GNUC__) && !defined(__clang__)
-// GCC sees the replaced operator new inlined into free() below and warns; the pairing is ours.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-namespace {
-std::atomic<long> g_allocations{0};
-void* CountedAlloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-}  // namespace
-void* operator new(std::size_t size) {
-  if (void* p = CountedAlloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) {
-  if (void* p = CountedAlloc(size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return CountedAlloc(size); }
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  return CountedAlloc(size);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
-void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.h"
 
 namespace posecast::graph {
 namespace {
@@ -249,7 +210,7 @@ TEST(GraphRuntime, TicksNeverAllocate) {
   const int speed = result.graph->FindParam("speed");
   const int wave = result.graph->FindParam("wave");
   instance.Tick();
-  const long before = g_allocations.load();
+  const long before = posecast::test::AllocationCount();
   for (int k = 0; k < 1000; ++k) {
     if (k % 200 == 10) instance.Fire(wave);
     instance.SetFloat(speed, static_cast<float>((k / 50) % 5) * 1.5f);
@@ -259,7 +220,7 @@ TEST(GraphRuntime, TicksNeverAllocate) {
       instance.Tick();
     }
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(posecast::test::AllocationCount() - before, 0);
 }
 
 std::vector<uint64_t> RunDefault(int ticks) {

@@ -1,42 +1,12 @@
 // The per-tick codec path allocates nothing once its buffers are sized: quantise, write a
 // compact block against two baselines, read it back, decode, rebuild the palette, store the
 // pose in the receiver's history (counted with a replaced global operator new).
-#if defined(__GNUC__) && !defined(__clang__)
-// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
-// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdlib>
-#include <new>
 
 #include "protocol/frame.h"
 #include "protocol/palette_codec.h"
 #include "tests/protocol/synthetic_rig.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept {
-  return operator new(size, tag);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.h"
 
 namespace posecast::protocol {
 namespace {
@@ -54,7 +24,7 @@ TEST(Allocation, NonePerTickAfterSetup) {
   std::vector<uint8_t> frame_bytes(1 << 14);
   joints.reserve(n);
 
-  const long before = g_allocations.load();
+  const long before = posecast::test::AllocationCount();
   for (uint32_t tick = 1; tick <= 200; ++tick) {
     // Palette straight from FK into the preallocated vector.
     rig.Pose(tick / 60.0, joints);
@@ -95,7 +65,7 @@ TEST(Allocation, NonePerTickAfterSetup) {
     ASSERT_TRUE(ReconstructPalette(codec, staging, decoded, client_scratch));
     if (tick >= 2) tracker.OnAck(tick - 2);
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(posecast::test::AllocationCount() - before, 0);
 }
 
 }  // namespace

@@ -1,44 +1,13 @@
 // Engine on simulated time: evaluation, encoding into outboxes and decoding with the client
 // library's codecs, control commands, slow subscribers, allocation-free ticks.
-#if defined(__GNUC__) && !defined(__clang__)
-// GCC 12 (with the sanitizers' inlining) reports free() in the replaced operator delete as a
-// mismatch with the malloc in the replaced operator new; the pair is consistent by construction.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstdlib>
-#include <new>
 
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 #include "server/daemon/engine.h"
-
-namespace {
-std::atomic<long> g_allocations{0};
-
-void* CountedAlloc(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-}  // namespace
-
-void* operator new(std::size_t size) { return CountedAlloc(size); }
-void* operator new[](std::size_t size) { return CountedAlloc(size); }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return std::malloc(size == 0 ? 1 : size);
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#include "tests/support/alloc_counter.h"
 
 namespace posecast::daemon {
 namespace {
@@ -235,9 +204,9 @@ TEST(Engine, TicksDoNotAllocateAfterWarmUp) {
     compact->PushAcks(acks);
   };
   for (int t = 0; t < 70; ++t) step(t);  // warm-up: pose history rings fill
-  const uint64_t before = g_allocations.load();
+  const long before = posecast::test::AllocationCount();
   for (int t = 70; t < 1070; ++t) step(t);
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(posecast::test::AllocationCount(), before);
 }
 
 TEST(Engine, RunOnSimulatedTimeKeepsTheScheduleInTicks) {

@@ -65,13 +65,16 @@ WireError ReadBind(std::span<const uint8_t> payload, DatagramBind& bind) {
 size_t WriteBindAck(const DatagramBindAck& ack, std::span<uint8_t> payload) {
   ByteWriter w(payload);
   uint64_t id = ack.session_id;
-  return w.Uint<uint64_t>(id, 0, UINT64_MAX) ? w.size() : 0;
+  UdpCookie token = ack.address_token;
+  return w.Uint<uint64_t>(id, 0, UINT64_MAX) && w.Fixed(token) ? w.size() : 0;
 }
 
 WireError ReadBindAck(std::span<const uint8_t> payload, DatagramBindAck& ack) {
   ByteReader r(payload);
   DatagramBindAck a;
-  if (!r.Uint<uint64_t>(a.session_id, 0, UINT64_MAX)) return r.error();
+  if (!r.Uint<uint64_t>(a.session_id, 0, UINT64_MAX) || !r.Fixed(a.address_token)) {
+    return r.error();
+  }
   if (r.remaining() != 0) return WireError::kTrailingBytes;
   ack = a;
   return WireError::kNone;
@@ -105,6 +108,49 @@ WireError ReadFrameAck(std::span<const uint8_t> payload, DatagramFrameAck& ack) 
   if (r.remaining() != 0) return WireError::kTrailingBytes;
   ack = std::move(a);
   return WireError::kNone;
+}
+
+bool SequenceWindow::IsNew(uint16_t sequence) const {
+  if (!any_) return true;
+  const int d = static_cast<int16_t>(static_cast<uint16_t>(sequence - newest_));
+  if (d > 0) return true;
+  if (d == 0) return false;
+  const int back = -d - 1;
+  return back < 64 && ((mask_ >> back) & 1u) == 0;
+}
+
+bool SequenceWindow::Accept(uint16_t sequence) {
+  if (!any_) {
+    any_ = true;
+    newest_ = sequence;
+    mask_ = 0;
+    return true;
+  }
+  const int d = static_cast<int16_t>(static_cast<uint16_t>(sequence - newest_));
+  if (d > kMaxSequenceJump || d < -kMaxSequenceJump) {
+    // Far from the window: believe it only when a second datagram lands just after it.
+    const int from_candidate =
+        static_cast<int16_t>(static_cast<uint16_t>(sequence - far_candidate_));
+    if (far_pending_ && from_candidate > 0 && from_candidate <= 8) {
+      far_pending_ = false;
+      newest_ = sequence;
+      mask_ = 0;
+      return true;
+    }
+    far_pending_ = true;
+    far_candidate_ = sequence;
+    return false;
+  }
+  if (d > 0) {
+    mask_ = (d >= 64 ? 0 : mask_ << d) | (d <= 64 ? uint64_t{1} << (d - 1) : 0);
+    newest_ = sequence;
+    return true;
+  }
+  if (d == 0) return false;
+  const int back = -d - 1;
+  if (back >= 64 || ((mask_ >> back) & 1u) != 0) return false;
+  mask_ |= uint64_t{1} << back;
+  return true;
 }
 
 }  // namespace posecast::protocol

@@ -21,7 +21,7 @@ inline constexpr size_t kMinBindBytes = 64;  // a bind request is padded to this
 
 enum class DatagramType : uint8_t {
   kBind = 1,      // client -> server: session id + cookie from HelloAnswer (padded)
-  kBindAck = 2,   // server -> client: never larger than the bind it answers
+  kBindAck = 2,   // server -> client: session id + address token; smaller than the bind
   kFrame = 3,     // server -> client: a frame body
   kFrameAck = 4,  // client -> server: cookie + frame acks (also the keep-alive)
 };
@@ -39,9 +39,13 @@ struct DatagramBind {
 };
 struct DatagramBindAck {
   uint64_t session_id = 0;
+  // Keyed by the daemon to this session and the source address the bind came from. The client
+  // puts it in its frame_ack datagrams: only a client that receives at that address knows it,
+  // which is how the daemon learns the address is the client's (no streaming to spoofed ones).
+  UdpCookie address_token{};
 };
 struct DatagramFrameAck {
-  UdpCookie cookie{};
+  UdpCookie cookie{};  // the address token from the bind_ack
   std::vector<FrameAckEntry> acks;  // at most 64
 };
 inline constexpr size_t kMaxDatagramAcks = 64;
@@ -60,5 +64,29 @@ size_t WriteBindAck(const DatagramBindAck& ack, std::span<uint8_t> payload);
 WireError ReadBindAck(std::span<const uint8_t> payload, DatagramBindAck& ack);
 size_t WriteFrameAck(const DatagramFrameAck& ack, std::span<uint8_t> payload);
 WireError ReadFrameAck(std::span<const uint8_t> payload, DatagramFrameAck& ack);
+
+// Sequences received from the peer (both ends): replay protection and the header's ack and
+// ack_bits. Accept() is true for a sequence not seen before that is newer than the newest or
+// among the 64 before it; duplicates and older ones are refused. A jump of more than
+// kMaxSequenceJump ahead is refused once and taken only when the next datagram confirms it
+// (within 8 of it), so one forged far-ahead sequence cannot make the real ones look old.
+class SequenceWindow {
+ public:
+  static constexpr int kMaxSequenceJump = 1024;
+  // Read-only check (decode the datagram first, then Accept).
+  bool IsNew(uint16_t sequence) const;
+  bool Accept(uint16_t sequence);
+  bool any() const { return any_; }
+  uint16_t newest() const { return newest_; }
+  uint32_t ack_bits() const { return static_cast<uint32_t>(mask_); }
+  void Reset() { *this = SequenceWindow(); }
+
+ private:
+  bool any_ = false;
+  uint16_t newest_ = 0;
+  uint64_t mask_ = 0;  // bit i: newest - 1 - i received
+  bool far_pending_ = false;
+  uint16_t far_candidate_ = 0;
+};
 
 }  // namespace posecast::protocol

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <poll.h>
+
 #include "anim/default_rig/sha256.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
@@ -41,6 +43,9 @@ Client::Client(ClientOptions options, Clock* clock)
     : options_(std::move(options)), clock_(clock != nullptr ? clock : &steady_) {
   ack_.acks.reserve(protocol::kMaxListIds);
   ack_bytes_.resize(protocol::kMessageHeaderBytes + 2 + 8 * protocol::kMaxListIds);
+  datagram_buffer_.resize(2048);
+  udp_ack_.acks.reserve(protocol::kMaxDatagramAcks);
+  playout_ = PlayoutDelay(options_.playout);
 }
 
 EntityState* Client::FindEntity(uint32_t id) {
@@ -163,10 +168,71 @@ bool Client::SyncTime(std::string* error) {
   return true;
 }
 
+void Client::SetupEntity(const protocol::EntityEntry& entry, RigState* rig) {
+  auto e = std::make_unique<EntityState>();
+  e->id = entry.entity_id;
+  e->name = entry.name;
+  e->rig = entry.rig;
+  e->graph = entry.graph;
+  e->rig_state = rig;
+  const protocol::RigCodec& codec = rig->codec;
+  const size_t joints = static_cast<size_t>(codec.num_joints());
+  e->baselines = protocol::PoseHistory(codec, 64);
+  e->staging.Resize(codec);
+  e->joint_scratch.resize(joints);
+  e->frames = JitterBuffer(codec.num_joints(), codec.num_morph_weights, options_.jitter_capacity);
+  e->assemblies.resize(4);
+  for (EntityState::PieceAssembly& a : e->assemblies) {
+    a.pose.Resize(codec);
+    a.palette.resize(joints);
+    a.morphs.resize(static_cast<size_t>(codec.num_morph_weights));
+    a.covered.resize(joints);
+  }
+  entities_.push_back(std::move(e));
+}
+
+void Client::AttachOffline(const protocol::HelloAnswer& hello,
+                           const std::vector<protocol::EntityEntry>& entities,
+                           const std::vector<protocol::RigInfo>& rigs) {
+  entities_.clear();
+  tick_rate_hz_ = hello.tick_rate_hz;
+  period_ns_ = 1'000'000'000 / std::max<int>(1, hello.tick_rate_hz);
+  session_id_ = hello.session_id;
+  cookie_ = hello.udp_cookie;
+  for (const protocol::RigInfo& info : rigs) {
+    auto rig = std::make_unique<RigState>();
+    rig->name = info.rig;
+    rig->hash = info.content_hash;
+    rig->joint_names = info.joint_names;
+    rig->codec = info.codec;
+    rigs_[info.rig] = std::move(rig);
+  }
+  for (const protocol::EntityEntry& entry : entities) {
+    const auto it = rigs_.find(entry.rig);
+    if (it != rigs_.end()) SetupEntity(entry, it->second.get());
+  }
+  transport_ = protocol::Transport::kUdp;
+  rx_window_.Reset();
+  udp_state_ = UdpState::kOff;
+  ready_ = true;
+}
+
+void Client::SetTimeReference(double offset_ns, uint32_t ref_tick, int64_t ref_tick_start_ns) {
+  offset_ns_ = offset_ns;
+  ref_tick_ = ref_tick;
+  ref_tick_start_ns_ = ref_tick_start_ns;
+  synced_ = true;
+}
+
 bool Client::Connect(std::string* error) {
   ready_ = false;
   synced_ = false;
   entities_.clear();
+  udp_.Close();
+  udp_state_ = UdpState::kOff;
+  rx_window_.Reset();
+  playout_.Reset();
+  transport_ = protocol::Transport::kTcp;
   if (!connection_.Connect(options_.host, options_.port, options_.connect_timeout_ms, error)) {
     return false;
   }
@@ -181,6 +247,8 @@ bool Client::Connect(std::string* error) {
   }
   tick_rate_hz_ = answer.tick_rate_hz;
   period_ns_ = 1'000'000'000 / std::max<int>(1, answer.tick_rate_hz);
+  session_id_ = answer.session_id;
+  cookie_ = answer.udp_cookie;
   if (!SyncTime(error)) {
     connection_.Close();
     return false;
@@ -210,25 +278,45 @@ bool Client::Connect(std::string* error) {
       rig->codec = std::move(info.codec);
       it = rigs_.emplace(entry.rig, std::move(rig)).first;
     }
-    auto e = std::make_unique<EntityState>();
-    e->id = entry.entity_id;
-    e->name = entry.name;
-    e->rig = entry.rig;
-    e->graph = entry.graph;
-    e->rig_state = it->second.get();
-    const protocol::RigCodec& codec = e->rig_state->codec;
-    e->baselines = protocol::PoseHistory(codec, 64);
-    e->staging.Resize(codec);
-    e->joint_scratch.resize(static_cast<size_t>(codec.num_joints()));
-    e->frames = JitterBuffer(codec.num_joints(), codec.num_morph_weights, options_.jitter_capacity);
-    entities_.push_back(std::move(e));
+    SetupEntity(entry, it->second.get());
+  }
+  if (options_.subscribe && options_.transport == protocol::Transport::kUdp) {
+    // Bind first so the first frames already reach a proven address.
+    const uint16_t port = options_.udp_port != 0 ? options_.udp_port : answer.udp_port;
+    const std::string host = options_.udp_host.empty() ? options_.host : options_.udp_host;
+    std::string why;
+    if (port == 0) {
+      why = "the daemon offers no UDP stream";
+    } else if (udp_.Open(host, port, &why)) {
+      BeginUdpBind();
+      const int64_t until = clock_->NowNs() + int64_t{options_.bind_timeout_ms} * 1'000'000;
+      while (udp_state_ != UdpState::kBound && clock_->NowNs() < until) {
+        pollfd p{udp_.fd(), POLLIN, 0};
+        ::poll(&p, 1, 20);
+        DrainUdp();
+        ServiceUdp();
+      }
+      if (udp_state_ != UdpState::kBound) why = "no bind answer from " + host + ":" + std::to_string(port);
+    }
+    if (udp_state_ == UdpState::kBound) {
+      transport_ = protocol::Transport::kUdp;
+    } else {
+      udp_.Close();
+      udp_state_ = UdpState::kOff;
+      if (!options_.udp_fallback_to_tcp) {
+        *error = "UDP: " + why;
+        connection_.Close();
+        return false;
+      }
+      last_error_ = "UDP unavailable (" + why + "): streaming over TCP";
+    }
   }
   if (options_.subscribe) {
     protocol::Subscribe sub;
     sub.request_id = next_request_++;
     sub.encoding = static_cast<uint8_t>(options_.encoding);
     sub.rate_divisor = static_cast<uint8_t>(std::clamp(options_.rate_divisor, 1, 60));
-    sub.transport = protocol::Transport::kTcp;
+    sub.transport = transport_;
     protocol::Ok ok;
     if (!Request(sub, sub.request_id, &ok, error)) {
       connection_.Close();
@@ -275,6 +363,26 @@ bool Client::Poll(int timeout_ms) {
     const int64_t left_ms = std::max<int64_t>(0, (deadline - clock_->NowNs()) / 1'000'000);
     MessageView view;
     std::span<const uint8_t> framed;
+    if (udp_.open()) {
+      // Both sockets: drain UDP, take TCP messages already there, else wait on either.
+      DrainUdp();
+      ServiceUdp();
+      const auto result = connection_.Receive(0, &view, &framed);
+      if (result == Connection::Result::kMessage) {
+        Dispatch(view, framed);
+        if (clock_->NowNs() >= deadline) break;
+        continue;
+      }
+      if (result != Connection::Result::kTimeout) {
+        last_error_ = connection_.last_error();
+        ready_ = false;
+        return false;
+      }
+      if (left_ms <= 0) break;
+      pollfd fds[2] = {{connection_.fd(), POLLIN, 0}, {udp_.fd(), POLLIN, 0}};
+      ::poll(fds, 2, static_cast<int>(std::min<int64_t>(left_ms, options_.keepalive_ms)));
+      continue;
+    }
     const auto result = connection_.Receive(static_cast<int>(left_ms), &view, &framed);
     if (result == Connection::Result::kTimeout) break;
     if (result != Connection::Result::kMessage) {
@@ -316,81 +424,9 @@ void Client::OnFrame(const MessageView& view, size_t framed_bytes) {
     ++decode_failures_;
     return;
   }
-  const int64_t now = clock_->NowNs();
-  const double tick_time =
-      static_cast<double>(ref_tick_start_ns_) +
-      static_cast<double>(static_cast<int64_t>(frame.tick) - static_cast<int64_t>(ref_tick_)) *
-          static_cast<double>(period_ns_);
-  const double latency = static_cast<double>(now) + offset_ns_ - tick_time;
-  const size_t header_share =
-      (framed_bytes - frame.blocks.size()) / static_cast<size_t>(frame.block_count);
+  playout_.Observe(frame.tick, ServerTickNow());
   ack_.acks.clear();
-  protocol::ByteReader reader(frame.blocks);
-  for (int k = 0; k < frame.block_count; ++k) {
-    const size_t before = reader.position();
-    protocol::BlockHeader header;
-    if (!protocol::ReadBlockHeader(reader, header)) {
-      ++decode_failures_;
-      return;
-    }
-    EntityState* e = FindEntity(header.entity_id);
-    if (e == nullptr || header.piece) {
-      ++decode_failures_;  // unknown entity (listed later) or split pieces (UDP only)
-      continue;
-    }
-    const protocol::RigCodec& codec = e->rig_state->codec;
-    JitterBuffer::Frame* slot = nullptr;
-    bool keyframe = false;
-    if (header.encoding == protocol::Encoding::kRaw) {
-      if (e->frames.Find(frame.tick) != nullptr) continue;
-      glm::mat4 model(1.0f);
-      if (protocol::DecodeRawBlock(codec, header, e->joint_scratch, model, e->staging.morph_weights) !=
-          WireError::kNone) {
-        ++decode_failures_;
-        continue;
-      }
-      slot = e->frames.Insert(frame.tick);
-      if (slot == nullptr) continue;
-      std::copy(e->joint_scratch.begin(), e->joint_scratch.end(), slot->palette.begin());
-      slot->model = model;
-      std::copy(e->staging.morph_weights.begin(), e->staging.morph_weights.end(), slot->morphs.begin());
-    } else {
-      protocol::Baselines base;
-      if (header.baseline_count >= 1) base.a = e->baselines.Find(frame.tick - header.age_a);
-      if (header.baseline_count >= 2) {
-        base.b = e->baselines.Find(frame.tick - header.age_a - header.gap_b);
-      }
-      keyframe = header.baseline_count == 0;
-      if (const WireError de = protocol::DecodeCompactBlock(codec, header, frame.tick, base, e->staging); de != WireError::kNone) {
-        last_error_ = std::string("compact block: ") + protocol::ToString(de);
-        ++decode_failures_;
-        continue;
-      }
-      protocol::QuantizedPose* stored = e->baselines.Insert(frame.tick);
-      if (stored == nullptr) continue;  // older than every baseline held: stale
-      *stored = e->staging;
-      slot = e->frames.Insert(frame.tick);
-      if (slot != nullptr) {
-        protocol::ReconstructPalette(codec, e->staging, slot->palette, e->joint_scratch);
-        const float* m = e->staging.model;
-        slot->model = glm::mat4(glm::vec4(m[0], m[1], m[2], 0), glm::vec4(m[3], m[4], m[5], 0),
-                                glm::vec4(m[6], m[7], m[8], 0), glm::vec4(m[9], m[10], m[11], 1));
-        std::copy(e->staging.morph_weights.begin(), e->staging.morph_weights.end(), slot->morphs.begin());
-      }
-      if (ack_.acks.size() < protocol::kMaxListIds) ack_.acks.push_back({e->id, frame.tick});
-    }
-    ++frames_decoded_;
-    if (on_frame) {
-      FrameInfo info;
-      info.entity_id = e->id;
-      info.tick = frame.tick;
-      info.encoding = header.encoding;
-      info.bytes = reader.position() - before + header_share;
-      info.latency_ns = latency;
-      info.keyframe = keyframe;
-      on_frame(info);
-    }
-  }
+  DecodeBlocks(frame, framed_bytes, protocol::kMaxListIds);
   if (!ack_.acks.empty()) {
     size_t written = 0;
     if (protocol::EncodeMessage(ack_, ack_bytes_, written) == WireError::kNone) {
@@ -399,6 +435,282 @@ void Client::OnFrame(const MessageView& view, size_t framed_bytes) {
   }
 }
 
+// A pose of `tick` decoded completely: keep it as a baseline (compact), show it, acknowledge it.
+bool Client::CompletePose(EntityState& e, uint32_t tick, const protocol::QuantizedPose* compact,
+                          const EntityState::PieceAssembly* raw) {
+  const protocol::RigCodec& codec = e.rig_state->codec;
+  if (compact != nullptr) {
+    protocol::QuantizedPose* stored = e.baselines.Insert(tick);
+    if (stored == nullptr) return false;  // older than every baseline held: stale
+    *stored = *compact;
+    JitterBuffer::Frame* slot = e.frames.Insert(tick);
+    if (slot != nullptr) {
+      protocol::ReconstructPalette(codec, *compact, slot->palette, e.joint_scratch);
+      const float* m = compact->model;
+      slot->model = glm::mat4(glm::vec4(m[0], m[1], m[2], 0), glm::vec4(m[3], m[4], m[5], 0),
+                              glm::vec4(m[6], m[7], m[8], 0), glm::vec4(m[9], m[10], m[11], 1));
+      std::copy(compact->morph_weights.begin(), compact->morph_weights.end(), slot->morphs.begin());
+    }
+  } else if (raw != nullptr) {
+    JitterBuffer::Frame* slot = e.frames.Insert(tick);
+    if (slot == nullptr) return false;
+    std::copy(raw->palette.begin(), raw->palette.end(), slot->palette.begin());
+    slot->model = raw->model;
+    std::copy(raw->morphs.begin(), raw->morphs.end(), slot->morphs.begin());
+  }
+  if (!e.any_completed || static_cast<int32_t>(tick - e.newest_completed) > 0) {
+    e.newest_completed = tick;
+    e.any_completed = true;
+  }
+  return true;
+}
+
+void Client::DecodeBlocks(const protocol::FrameView& frame, size_t framed_bytes, size_t ack_limit) {
+  const int64_t now = clock_->NowNs();
+  const double tick_time =
+      static_cast<double>(ref_tick_start_ns_) +
+      static_cast<double>(static_cast<int64_t>(frame.tick) - static_cast<int64_t>(ref_tick_)) *
+          static_cast<double>(period_ns_);
+  const double latency = static_cast<double>(now) + offset_ns_ - tick_time;
+  const size_t header_share =
+      (framed_bytes - frame.blocks.size()) / static_cast<size_t>(std::max(1, frame.block_count));
+  auto report = [&](const EntityState& e, protocol::Encoding encoding, size_t bytes, bool keyframe) {
+    ++frames_decoded_;
+    if (!on_frame) return;
+    FrameInfo info;
+    info.entity_id = e.id;
+    info.tick = frame.tick;
+    info.encoding = encoding;
+    info.bytes = bytes;
+    info.latency_ns = latency;
+    info.keyframe = keyframe;
+    on_frame(info);
+  };
+  protocol::ByteReader reader(frame.blocks);
+  for (int k = 0; k < frame.block_count; ++k) {
+    const size_t before = reader.position();
+    protocol::BlockHeader header;
+    if (!protocol::ReadBlockHeader(reader, header)) {
+      ++decode_failures_;
+      return;
+    }
+    const size_t block_bytes = reader.position() - before + header_share;
+    EntityState* e = FindEntity(header.entity_id);
+    if (e == nullptr) {
+      ++decode_failures_;  // unknown entity (listed later)
+      continue;
+    }
+    const protocol::RigCodec& codec = e->rig_state->codec;
+    const bool compact = header.encoding == protocol::Encoding::kCompact;
+    if (e->frames.Find(frame.tick) != nullptr) continue;  // already shown (duplicate)
+    protocol::Baselines base;
+    if (compact) {
+      if (header.baseline_count >= 1) base.a = e->baselines.Find(frame.tick - header.age_a);
+      if (header.baseline_count >= 2) {
+        base.b = e->baselines.Find(frame.tick - header.age_a - header.gap_b);
+      }
+    }
+    if (!header.piece) {
+      if (!compact) {
+        glm::mat4 model(1.0f);
+        if (protocol::DecodeRawBlock(codec, header, e->joint_scratch, model, e->staging.morph_weights) !=
+            WireError::kNone) {
+          ++decode_failures_;
+          continue;
+        }
+        JitterBuffer::Frame* slot = e->frames.Insert(frame.tick);
+        if (slot == nullptr) continue;
+        std::copy(e->joint_scratch.begin(), e->joint_scratch.end(), slot->palette.begin());
+        slot->model = model;
+        std::copy(e->staging.morph_weights.begin(), e->staging.morph_weights.end(), slot->morphs.begin());
+        report(*e, header.encoding, block_bytes, false);
+        continue;
+      }
+      if (const WireError de = protocol::DecodeCompactBlock(codec, header, frame.tick, base, e->staging);
+          de != WireError::kNone) {
+        last_error_ = std::string("compact block: ") + protocol::ToString(de);
+        ++decode_failures_;
+        continue;
+      }
+      if (!CompletePose(*e, frame.tick, &e->staging, nullptr)) continue;
+      if (ack_.acks.size() < ack_limit) ack_.acks.push_back({e->id, frame.tick});
+      report(*e, header.encoding, block_bytes, header.baseline_count == 0);
+      continue;
+    }
+    // A piece: find (or start) the assembly of this tick; every piece must agree on encoding
+    // and baselines.
+    const int joints = codec.num_joints();
+    if (header.range.count == 0 || header.range.first + header.range.count > joints) {
+      ++decode_failures_;
+      continue;
+    }
+    if (e->any_completed && static_cast<int32_t>(e->newest_completed - frame.tick) >
+                                protocol::BaselineTracker::kWindow) {
+      continue;  // stale
+    }
+    EntityState::PieceAssembly* as = nullptr;
+    for (auto& a : e->assemblies) {
+      if (a.active && a.tick == frame.tick) as = &a;
+    }
+    if (as == nullptr) {
+      for (auto& a : e->assemblies) {
+        if (!a.active) {
+          as = &a;
+          break;
+        }
+        if (as == nullptr || static_cast<int32_t>(a.tick - as->tick) < 0) as = &a;
+      }
+      as->active = true;
+      as->tick = frame.tick;
+      as->encoding = header.encoding;
+      as->baseline_count = header.baseline_count;
+      as->age_a = header.age_a;
+      as->gap_b = header.gap_b;
+      std::fill(as->covered.begin(), as->covered.end(), 0);
+      as->covered_count = 0;
+      as->has_first = false;
+      as->bytes = 0;
+    }
+    if (as->encoding != header.encoding || as->baseline_count != header.baseline_count ||
+        as->age_a != header.age_a || as->gap_b != header.gap_b) {
+      last_error_ = "pieces of one tick disagree on encoding or baselines";
+      ++decode_failures_;
+      continue;
+    }
+    bool overlap = false;
+    for (int j = header.range.first; j < header.range.first + header.range.count; ++j) {
+      overlap = overlap || as->covered[static_cast<size_t>(j)] != 0;
+    }
+    if (overlap) continue;  // a duplicate piece
+    WireError de = WireError::kNone;
+    if (compact) {
+      de = protocol::DecodeCompactBlock(codec, header, frame.tick, base, as->pose);
+    } else {
+      de = protocol::DecodeRawBlock(codec, header, as->palette, as->model, as->morphs);
+    }
+    if (de != WireError::kNone) {
+      last_error_ = std::string(compact ? "compact" : "raw") + " piece: " + protocol::ToString(de);
+      ++decode_failures_;
+      continue;
+    }
+    for (int j = header.range.first; j < header.range.first + header.range.count; ++j) {
+      as->covered[static_cast<size_t>(j)] = 1;
+    }
+    as->covered_count += header.range.count;
+    as->has_first = as->has_first || header.range.first == 0;
+    as->bytes += block_bytes;
+    if (as->covered_count < joints || !as->has_first) continue;
+    as->active = false;
+    if (!CompletePose(*e, frame.tick, compact ? &as->pose : nullptr, compact ? nullptr : as)) continue;
+    if (compact && ack_.acks.size() < ack_limit) ack_.acks.push_back({e->id, frame.tick});
+    report(*e, header.encoding, as->bytes, compact && header.baseline_count == 0);
+  }
+}
+
+void Client::SendUdp(std::span<const uint8_t> datagram) {
+  if (datagram_sender) {
+    datagram_sender(datagram);
+  } else {
+    udp_.Send(datagram);
+  }
+}
+
+void Client::BeginUdpBind() {
+  udp_state_ = UdpState::kBinding;
+  std::array<uint8_t, protocol::kMinBindBytes> out{};
+  protocol::DatagramHeader h;
+  h.type = protocol::DatagramType::kBind;
+  h.sequence = tx_sequence_++;
+  protocol::DatagramBind bind{session_id_, cookie_};
+  const size_t n = protocol::WriteBind(bind, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
+  if (n == 0 || !protocol::WriteDatagramHeader(h, out)) return;
+  SendUdp(std::span<const uint8_t>(out.data(), protocol::kDatagramHeaderBytes + n));
+  next_bind_ns_ = clock_->NowNs() + 100'000'000;
+}
+
+// Sends ack_.acks (frame acks of completed compact poses) in frame_ack datagrams of ≤ 64 each;
+// with none, one empty frame_ack (the keep-alive that also proves the address).
+void Client::SendUdpAcks() {
+  size_t at = 0;
+  do {
+    const size_t n = std::min(protocol::kMaxDatagramAcks, ack_.acks.size() - at);
+    udp_ack_.cookie = address_token_;
+    udp_ack_.acks.assign(ack_.acks.begin() + static_cast<long>(at), ack_.acks.begin() + static_cast<long>(at + n));
+    std::array<uint8_t, protocol::kDatagramHeaderBytes + 18 + 8 * protocol::kMaxDatagramAcks> out{};
+    protocol::DatagramHeader h;
+    h.type = protocol::DatagramType::kFrameAck;
+    h.sequence = tx_sequence_++;
+    h.ack = rx_window_.newest();
+    h.ack_bits = rx_window_.ack_bits();
+    const size_t size = protocol::WriteFrameAck(udp_ack_, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
+    if (size == 0 || !protocol::WriteDatagramHeader(h, out)) return;
+    SendUdp(std::span<const uint8_t>(out.data(), protocol::kDatagramHeaderBytes + size));
+    ++udp_stats_.acks_sent;
+    at += n;
+  } while (at < ack_.acks.size());
+  next_keepalive_ns_ = clock_->NowNs() + int64_t{options_.keepalive_ms} * 1'000'000;
+}
+
+void Client::ServiceUdp() {
+  const int64_t now = clock_->NowNs();
+  if (udp_state_ == UdpState::kBinding && now >= next_bind_ns_) BeginUdpBind();
+  if (udp_state_ == UdpState::kBound && now >= next_keepalive_ns_) {
+    ack_.acks.clear();
+    SendUdpAcks();
+  }
+}
+
+void Client::DrainUdp() {
+  while (udp_.open()) {
+    const int n = udp_.Receive(datagram_buffer_);
+    if (n < 0) break;
+    HandleDatagram(std::span<const uint8_t>(datagram_buffer_.data(), static_cast<size_t>(n)));
+  }
+}
+
+bool Client::HandleDatagram(std::span<const uint8_t> datagram) {
+  ++udp_stats_.datagrams;
+  udp_stats_.bytes += datagram.size();
+  protocol::DatagramHeader header;
+  std::span<const uint8_t> payload;
+  if (protocol::ReadDatagram(datagram, header, payload) != WireError::kNone) {
+    ++udp_stats_.rejected;
+    return false;
+  }
+  if (!rx_window_.IsNew(header.sequence)) {
+    ++udp_stats_.replayed;
+    return false;
+  }
+  if (header.type == protocol::DatagramType::kBindAck) {
+    protocol::DatagramBindAck ack;
+    if (udp_state_ == UdpState::kOff || protocol::ReadBindAck(payload, ack) != WireError::kNone ||
+        ack.session_id != session_id_) {
+      ++udp_stats_.rejected;
+      return false;
+    }
+    rx_window_.Accept(header.sequence);
+    address_token_ = ack.address_token;
+    udp_state_ = UdpState::kBound;
+    ack_.acks.clear();
+    SendUdpAcks();  // proves the address at once
+    return true;
+  }
+  protocol::FrameView frame;
+  if (header.type != protocol::DatagramType::kFrame || udp_state_ != UdpState::kBound ||
+      protocol::ReadFrame(payload, frame) != WireError::kNone || frame.block_count == 0) {
+    ++udp_stats_.rejected;
+    return false;
+  }
+  if (!rx_window_.Accept(header.sequence)) {
+    ++udp_stats_.replayed;
+    return false;
+  }
+  playout_.Observe(frame.tick, ServerTickNow());
+  ack_.acks.clear();
+  DecodeBlocks(frame, datagram.size(), protocol::kMaxListIds);
+  if (!ack_.acks.empty()) SendUdpAcks();
+  return true;
+}
 bool Client::SetParameter(uint32_t entity_id, const std::string& name,
                           const protocol::ParamValue& value, std::string* error) {
   protocol::SetParameter m;
@@ -496,9 +808,10 @@ double Client::ServerTickNow() {
          (server_now - static_cast<double>(ref_tick_start_ns_)) / static_cast<double>(period_ns_);
 }
 
-bool Client::Sample(uint32_t entity_id, double tick, std::span<glm::mat4> palette, glm::mat4* model) {
+bool Client::Sample(uint32_t entity_id, double tick, std::span<glm::mat4> palette, glm::mat4* model,
+                    JitterBuffer::SampleInfo* info) {
   EntityState* e = FindEntity(entity_id);
-  return e != nullptr && e->frames.Sample(tick, palette, model);
+  return e != nullptr && e->frames.Sample(tick, palette, model, info);
 }
 
 }  // namespace posecast::client

@@ -18,6 +18,9 @@
 
 #include "client/lib/connection.h"
 #include "client/lib/jitter_buffer.h"
+#include "client/lib/udp_socket.h"
+#include "protocol/datagram.h"
+#include "protocol/frame.h"
 #include "protocol/messages.h"
 #include "protocol/palette_codec.h"
 
@@ -45,8 +48,19 @@ struct ClientOptions {
   int connect_timeout_ms = 2000;
   int request_timeout_ms = 3000;
   bool reconnect = true;
-  double interpolation_delay_ticks = 2.0;  // render this far behind the newest server tick
+  double interpolation_delay_ticks = 2.0;  // fixed render delay when !adaptive_delay
+  bool adaptive_delay = true;              // RenderTick() delay follows measured jitter
+  PlayoutDelay::Options playout;
   int jitter_capacity = 16;                // frames held per entity
+  // Frames over UDP (PROTOCOL.md §8): bind with the hello's cookie, prove the address with the
+  // bind_ack's token, subscribe with transport udp. Without a bind_ack in bind_timeout_ms the
+  // client streams over TCP (when udp_fallback_to_tcp) and says so in last_error().
+  protocol::Transport transport = protocol::Transport::kTcp;
+  std::string udp_host;        // empty: the daemon's host (tests point this at a proxy)
+  uint16_t udp_port = 0;       // 0: HelloAnswer.udp_port
+  int bind_timeout_ms = 1000;
+  bool udp_fallback_to_tcp = true;
+  int keepalive_ms = 250;      // frame_ack keep-alive while bound
   std::optional<std::filesystem::path> asset_cache_dir;
 };
 
@@ -65,6 +79,26 @@ struct EntityState {
   protocol::QuantizedPose staging;
   std::vector<glm::mat4> joint_scratch;
   JitterBuffer frames;
+  // UDP pieces (§6) of a tick being assembled: decoded piece by piece, complete when every
+  // joint is covered. A few ticks at once (pieces of consecutive ticks may interleave).
+  struct PieceAssembly {
+    bool active = false;
+    uint32_t tick = 0;
+    protocol::Encoding encoding = protocol::Encoding::kCompact;
+    uint8_t baseline_count = 0;
+    uint32_t age_a = 0, gap_b = 0;
+    protocol::QuantizedPose pose;        // compact
+    std::vector<glm::mat4> palette;      // raw
+    glm::mat4 model{1.0f};
+    std::vector<float> morphs;
+    std::vector<uint8_t> covered;        // per FK position (compact) / palette index (raw)
+    int covered_count = 0;
+    bool has_first = false;
+    size_t bytes = 0;
+  };
+  std::vector<PieceAssembly> assemblies;
+  uint32_t newest_completed = 0;
+  bool any_completed = false;
 };
 
 // One decoded block, reported to on_frame (for tools measuring the stream).
@@ -106,9 +140,35 @@ class Client {
 
   // Server tick now (fractional, from time sync) and the tick to render (minus the delay).
   double ServerTickNow();
-  double RenderTick() { return ServerTickNow() - options_.interpolation_delay_ticks; }
+  // With adaptive_delay the delay is the playout delay (measured lateness + k * jitter, slewed).
+  double RenderTick() {
+    const double now = ServerTickNow();
+    return now - (options_.adaptive_delay ? playout_.Update(now) : options_.interpolation_delay_ticks);
+  }
   // Interpolated palette and model matrix of an entity at a fractional tick.
-  bool Sample(uint32_t entity_id, double tick, std::span<glm::mat4> palette, glm::mat4* model);
+  bool Sample(uint32_t entity_id, double tick, std::span<glm::mat4> palette, glm::mat4* model,
+              JitterBuffer::SampleInfo* info = nullptr);
+
+  // UDP path, public so simulations can drive it without sockets: one received datagram
+  // (false: rejected or replayed, nothing changed), and the periodic work (bind resends,
+  // keep-alives). With datagram_sender set, outgoing datagrams go there instead of the socket.
+  bool HandleDatagram(std::span<const uint8_t> datagram);
+  void ServiceUdp();
+  void BeginUdpBind();
+  bool udp_bound() const { return udp_state_ == UdpState::kBound; }
+  std::function<void(std::span<const uint8_t>)> datagram_sender;
+  // Sets up entities and rigs as Connect would, without a daemon (simulations): frames then
+  // arrive through HandleDatagram.
+  void AttachOffline(const protocol::HelloAnswer& hello,
+                     const std::vector<protocol::EntityEntry>& entities,
+                     const std::vector<protocol::RigInfo>& rigs);
+  void SetTimeReference(double offset_ns, uint32_t ref_tick, int64_t ref_tick_start_ns);
+  protocol::Transport transport() const { return transport_; }
+  PlayoutDelay& playout() { return playout_; }
+  struct UdpStats {
+    uint64_t datagrams = 0, bytes = 0, rejected = 0, replayed = 0, acks_sent = 0;
+  };
+  const UdpStats& udp_stats() const { return udp_stats_; }
 
   std::function<void(const FrameInfo&)> on_frame;
   int reconnects() const { return reconnects_; }
@@ -125,6 +185,14 @@ class Client {
   bool Request(const auto& message, uint32_t request_id, Answer* answer, std::string* error);
   bool Dispatch(const protocol::MessageView& view, std::span<const uint8_t> framed);
   void OnFrame(const protocol::MessageView& view, size_t framed_bytes);
+  void DecodeBlocks(const protocol::FrameView& frame, size_t framed_bytes, size_t ack_limit);
+  bool CompletePose(EntityState& e, uint32_t tick, const protocol::QuantizedPose* compact,
+                    const EntityState::PieceAssembly* raw);
+  void SetupEntity(const protocol::EntityEntry& entry, RigState* rig);
+  void SendUdp(std::span<const uint8_t> datagram);
+  void SendUdpAcks();
+  void DrainUdp();
+  enum class UdpState : uint8_t { kOff, kBinding, kBound };
   void OnPong(const protocol::Pong& pong);
   bool SyncTime(std::string* error);
   void MaybePing();
@@ -153,6 +221,19 @@ class Client {
   std::string last_error_;
   protocol::FrameAck ack_;
   std::vector<uint8_t> ack_bytes_;
+  // UDP.
+  protocol::Transport transport_ = protocol::Transport::kTcp;
+  UdpSocket udp_;
+  UdpState udp_state_ = UdpState::kOff;
+  uint64_t session_id_ = 0;
+  protocol::UdpCookie cookie_{}, address_token_{};
+  protocol::SequenceWindow rx_window_;
+  uint16_t tx_sequence_ = 0;
+  int64_t next_bind_ns_ = 0, next_keepalive_ns_ = 0;
+  std::vector<uint8_t> datagram_buffer_;
+  protocol::DatagramFrameAck udp_ack_;
+  UdpStats udp_stats_;
+  PlayoutDelay playout_;
 };
 
 // Parses "HOST:PORT". False on error.

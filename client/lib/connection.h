@@ -23,6 +23,7 @@ class Connection {
   bool Connect(const std::string& host, uint16_t port, int timeout_ms, std::string* error);
   void Close();
   bool connected() const { return fd_ >= 0; }
+  int fd() const { return fd_; }
 
   // Writes all bytes (blocking up to timeout_ms). False (and closed) on failure.
   bool SendBytes(std::span<const uint8_t> bytes, int timeout_ms = 2000);

@@ -49,10 +49,59 @@ TEST(JitterBuffer, SamplesBetweenHeldTicksAndHoldsAtTheEnds) {
   EXPECT_NEAR(out[0][3][0], 11.0f, 1e-5f);
   ASSERT_TRUE(buffer.Sample(11.5, out, nullptr));
   EXPECT_NEAR(out[0][3][0], 11.5f, 1e-5f);
-  ASSERT_TRUE(buffer.Sample(20.0, out, nullptr));  // past the newest: held
-  EXPECT_NEAR(out[0][3][0], 12.0f, 1e-6f);
+  JitterBuffer::SampleInfo info;
+  ASSERT_TRUE(buffer.Sample(13.0, out, nullptr, &info));  // late: extrapolated one tick
+  EXPECT_EQ(info.mode, JitterBuffer::SampleMode::kExtrapolated);
+  EXPECT_NEAR(out[0][3][0], 13.0f, 1e-5f);
+  ASSERT_TRUE(buffer.Sample(20.0, out, nullptr, &info));  // far past: at most 3 ticks, then held
+  EXPECT_NEAR(out[0][3][0], 15.0f, 1e-5f);
+  EXPECT_DOUBLE_EQ(info.effective_tick, 15.0);
   ASSERT_TRUE(buffer.Sample(3.0, out, nullptr));  // before the oldest: held
   EXPECT_NEAR(out[0][3][0], 10.0f, 1e-6f);
+}
+
+TEST(JitterBuffer, ExtrapolatesRotationAtTheSameRateAndResyncsAcrossAnOutage) {
+  JitterBuffer buffer(1, 0, 8);
+  for (uint32_t tick : {10u, 11u}) {
+    buffer.Insert(tick)->palette[0] = Trs({0, 0, 0}, 0.1f * static_cast<float>(tick - 10), 1.0f);
+  }
+  glm::mat4 out[1];
+  JitterBuffer::SampleInfo info;
+  ASSERT_TRUE(buffer.Sample(13.0, out, nullptr, &info));
+  ExpectNear(out[0], Trs({0, 0, 0}, 0.3f, 1.0f), 1e-5f);
+  // A frame 60 ticks later (after an outage): no blend across the hole, the fresh pose shows.
+  buffer.Insert(71)->palette[0] = Trs({5, 0, 0}, 0.0f, 1.0f);
+  ASSERT_TRUE(buffer.Sample(40.0, out, nullptr, &info));
+  EXPECT_EQ(info.mode, JitterBuffer::SampleMode::kResynced);
+  EXPECT_NEAR(out[0][3][0], 5.0f, 1e-6f);
+}
+
+TEST(PlayoutDelay, FollowsMeasuredJitterWithinBoundsAndSlews) {
+  PlayoutDelay::Options o;
+  PlayoutDelay steady(o);
+  for (uint32_t t = 0; t < 200; ++t) steady.Observe(t, t + 0.3);  // constant lateness
+  EXPECT_NEAR(steady.deviation(), 0.0, 1e-9);
+  EXPECT_NEAR(steady.target(), std::max(o.min_ticks, 0.3 + o.margin_ticks), 1e-9);
+  PlayoutDelay jittery(o);
+  uint64_t x = 1;
+  for (uint32_t t = 0; t < 2000; ++t) {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    const double u = static_cast<double>(x >> 11) / 9007199254740992.0;
+    jittery.Observe(t, t + 3.0 + (u * 2.0 - 1.0) * 1.8);  // 50 ± 30 ms at 60 Hz
+  }
+  EXPECT_NEAR(jittery.mean(), 3.0, 0.3);
+  EXPECT_NEAR(jittery.deviation(), 0.9, 0.25);  // mean |d| of a uniform ±1.8
+  EXPECT_GT(jittery.target(), 4.8);               // covers the latest arrivals
+  EXPECT_LT(jittery.target(), o.max_ticks);
+  // The delay moves toward a new target by at most `slew` per tick of time.
+  PlayoutDelay slow(o);
+  for (uint32_t t = 0; t < 8; ++t) slow.Observe(t, t + 1.0);
+  const double before = slow.Update(100.0);
+  for (uint32_t t = 8; t < 200; ++t) slow.Observe(t, t + 10.0);
+  EXPECT_NEAR(slow.Update(110.0) - before, 10.0 * o.slew, 1e-9);
+  PlayoutDelay bounded(o);
+  for (uint32_t t = 0; t < 100; ++t) bounded.Observe(t, t + 500.0);
+  EXPECT_DOUBLE_EQ(bounded.target(), o.max_ticks);
 }
 
 TEST(JitterBuffer, KeepsTheNewestFramesAndRefusesDuplicatesAndStaleOnes) {

@@ -1,0 +1,43 @@
+// A fault-injecting UDP proxy on 127.0.0.1: clients send to front_port(); datagrams go to the
+// target through the `up` link and answers come back through the `down` link (link.h). One
+// client address at a time (the latest source seen on the front socket). Runs its own thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "netsim/link.h"
+
+namespace posecast::netsim {
+
+class UdpProxy {
+ public:
+  UdpProxy(uint16_t target_port, LinkConfig up, LinkConfig down, Clock* clock = nullptr);
+  ~UdpProxy();
+  // Binds 127.0.0.1:0 and starts the thread. False with *error.
+  bool Start(std::string* error);
+  void Stop();
+  uint16_t front_port() const { return front_port_; }
+  // Both directions lose everything that enters them for the next duration_ns.
+  void StartOutage(int64_t duration_ns);
+  LinkStats up_stats();
+  LinkStats down_stats();
+
+ private:
+  void Run();
+
+  uint16_t target_port_;
+  Clock* clock_;
+  SteadyClock steady_;
+  std::mutex mutex_;
+  Link up_, down_;
+  int front_fd_ = -1, back_fd_ = -1;
+  uint16_t front_port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace posecast::netsim

@@ -1,8 +1,13 @@
-// `posecast watch HOST:PORT [--seconds S] [--encoding compact|raw] [--transport udp|tcp] [--json]`
+// `posecast watch HOST:PORT [--seconds S] [--encoding compact|raw] [--transport udp|tcp]
+//                           [--udp-port P] [--json]`
 // Subscribes to every entity at the full tick rate for S seconds (default 5) and reports per
 // entity: distinct ticks received, frames/s, gaps, bytes per joint per tick (all frame bytes
 // received / (joints * frames)) and latency from the tick's server time (after time sync) to
-// decode. With --json stdout holds exactly one JSON object.
+// decode. Frames come over UDP by default (falling back to TCP, with a warning, when the daemon
+// does not answer the UDP bind); --transport tcp keeps them on the TCP stream. --udp-port sends
+// the UDP side to another port of the host (e.g. a posecast-netsim proxy). "transport" in the
+// output is the transport the frames actually used. With --json stdout holds exactly one JSON
+// object.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -41,7 +46,7 @@ double Round(double v, double scale) { return std::round(v * scale) / scale; }
 int Usage() {
   std::fprintf(stderr,
                "usage: posecast watch HOST:PORT [--seconds S] [--encoding compact|raw] "
-               "[--transport udp|tcp] [--json]\n");
+               "[--transport udp|tcp] [--udp-port P] [--json]\n");
   return 2;
 }
 
@@ -57,7 +62,8 @@ int RunWatch(Args args) {
   }
   double seconds = 5.0;
   bool json = false;
-  std::string encoding = "compact", transport = "tcp";
+  std::string encoding = "compact", transport = "udp";
+  int udp_port = 0;
   for (size_t i = 1; i < args.size(); ++i) {
     const std::string_view a = args[i];
     const bool has_value = i + 1 < args.size();
@@ -77,6 +83,15 @@ int RunWatch(Args args) {
         std::fprintf(stderr, "posecast watch: --encoding: expected compact or raw\n");
         return 2;
       }
+    } else if (a == "--udp-port" && has_value) {
+      const std::string v(args[++i]);
+      char* end = nullptr;
+      const long p = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || p < 1 || p > 65535) {
+        std::fprintf(stderr, "posecast watch: --udp-port: expected 1..65535, got '%s'\n", v.c_str());
+        return 2;
+      }
+      udp_port = static_cast<int>(p);
     } else if (a == "--transport" && has_value) {
       transport = std::string(args[++i]);
       if (transport != "tcp" && transport != "udp") {
@@ -87,12 +102,8 @@ int RunWatch(Args args) {
       return Usage();
     }
   }
-  if (transport == "udp") {
-    std::fprintf(stderr,
-                 "posecast watch: UDP streaming is not available yet (posecastd streams over TCP "
-                 "only); use --transport tcp\n");
-    return 1;
-  }
+  options.transport = transport == "udp" ? protocol::Transport::kUdp : protocol::Transport::kTcp;
+  options.udp_port = static_cast<uint16_t>(udp_port);
   options.encoding = encoding == "raw" ? protocol::Encoding::kRaw : protocol::Encoding::kCompact;
   options.client_name = "posecast-watch";
   options.reconnect = true;
@@ -113,6 +124,9 @@ int RunWatch(Args args) {
   if (!client.Connect(&error)) {
     std::fprintf(stderr, "posecast watch: %s\n", error.c_str());
     return 1;
+  }
+  if (options.transport == protocol::Transport::kUdp && client.transport() != protocol::Transport::kUdp) {
+    std::fprintf(stderr, "posecast watch: %s\n", client.last_error().c_str());
   }
   for (const auto& e : client.entities()) {
     EntityStats& s = stats[e->name];
@@ -137,7 +151,7 @@ int RunWatch(Args args) {
   nlohmann::ordered_json out;
   out["seconds"] = seconds;
   out["encoding"] = encoding;
-  out["transport"] = transport;
+  out["transport"] = client.transport() == protocol::Transport::kUdp ? "udp" : "tcp";
   out["entities"] = nlohmann::ordered_json::array();
   for (auto& [name, s] : stats) {
     std::sort(s.ticks.begin(), s.ticks.end());
@@ -164,7 +178,8 @@ int RunWatch(Args args) {
     std::printf("%s\n", out.dump().c_str());
   } else {
     std::printf("watched %s:%u for %.1f s (%s over %s, %d reconnects, %llu blocks not decoded)\n",
-                options.host.c_str(), options.port, elapsed, encoding.c_str(), transport.c_str(),
+                options.host.c_str(), options.port, elapsed, encoding.c_str(),
+                out["transport"].get<std::string>().c_str(),
                 client.reconnects(), static_cast<unsigned long long>(client.decode_failures()));
     if (client.decode_failures() > 0) std::printf("  last problem: %s\n", client.last_error().c_str());
     for (const auto& e : out["entities"]) {

@@ -18,8 +18,15 @@ const renderer = new Renderer(document.getElementById('view'));
 const state = {
   lastFrame: null, history: new Map(), errors: [], decodeErrors: 0, frames: 0, bytes: 0,
   rigs: new Map(), meshes: new Map(), entities: new Map(), closed: null, renderer,
+  gamepad: null, control: { sent: 0, ok: 0 },
 };
 window.posecast = state;
+// The decoded palette (12 floats per joint, 3x4 column-major) and model matrix of one entity at
+// one of the last 600 ticks, or null when that tick is not held.
+state.palette = (entityId, tick) => {
+  const e = state.history.get(tick >>> 0)?.entities.find((x) => x.id === entityId);
+  return e ? { tick: tick >>> 0, palette: e.palette.slice(), model: e.model.slice() } : null;
+};
 
 const ws = new WebSocket(`${location.protocol === 'https:' ? 'wss' : 'ws'}://${location.host}/ws`);
 ws.binaryType = 'arraybuffer';
@@ -180,28 +187,38 @@ function draw(now) {
     framesAt = state.frames; bytesAt = state.bytes; lastStats = now;
   }
   if (!state.closed && state.hello) {
+    const pad = state.gamepad ? `\ngamepad ${state.gamepad}${token ? '' : ' (add ?token=… to control)'}` : '';
     statsBox.textContent = `${live.length} entit${live.length === 1 ? 'y' : 'ies'} · tick ${state.lastFrame?.tick ?? '-'}\n` +
         `${fps.toFixed(1)} frames/s · ${kbps.toFixed(0)} kbit/s · ${encoding ? 'compact' : 'raw'}\n` +
-        `decode errors ${state.decodeErrors}${token ? ' · controller' : ''}`;
+        `decode errors ${state.decodeErrors}${token ? ' · controller' : ''}${pad}`;
   }
   requestAnimationFrame(draw);
 }
 requestAnimationFrame(draw);
 
-// Controller: left stick up = speed (0 … 8, the default graph's range), button 0 = wave.
+// Gamepads are shown in the overlay; only a page given a token sends anything for them.
+window.addEventListener('gamepadconnected', (e) => { state.gamepad = e.gamepad?.id ?? 'connected'; });
+window.addEventListener('gamepaddisconnected', () => { state.gamepad = null; });
+
+// Controller: left stick up = speed (0 … 8, the default graph's range), button 0 = wave. The
+// Gamepad API has no change events for axes and buttons, so the pad is polled.
 function startGamepad() {
   let lastSpeed = -1, lastButton = false;
+  const control = (build) => {
+    state.control.sent++;
+    request(build).then(() => state.control.ok++, (e) => state.errors.push(String(e)));
+  };
   setInterval(() => {
-    const pad = [...(navigator.getGamepads?.() ?? [])].find((p) => p);
+    const pad = [...(navigator.getGamepads?.() ?? [])].find((p) => p && p.connected !== false);
     const target = [...state.entities.values()][0];
     if (!pad || !target || ws.readyState !== WebSocket.OPEN) return;
     const speed = Math.round(Math.max(0, -(pad.axes[1] ?? 0)) * 8 * 10) / 10;
     if (speed !== lastSpeed) {
       lastSpeed = speed;
-      request((id) => P.setFloat(id, target.id, 'speed', speed)).catch((e) => state.errors.push(String(e)));
+      control((id) => P.setFloat(id, target.id, 'speed', speed));
     }
     const pressed = !!pad.buttons[0]?.pressed;
-    if (pressed && !lastButton) request((id) => P.fireTrigger(id, target.id, 'wave')).catch((e) => state.errors.push(String(e)));
+    if (pressed && !lastButton) control((id) => P.fireTrigger(id, target.id, 'wave'));
     lastButton = pressed;
   }, 50);
 }

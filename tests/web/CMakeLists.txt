@@ -8,12 +8,17 @@ if(NOT POSECAST_NODE)
 elseif(NOT TARGET posecast_web OR NOT TARGET posecastd)
   set(POSECAST_WEB_MISSING "posecastd was built without websocketpp (libwebsocketpp-dev)")
 endif()
+# The C++ client's decode of the same stream, printed as JSON for the palette comparison.
+add_executable(web_palette_probe palette_probe.cc)
+posecast_defaults(web_palette_probe)
+target_link_libraries(web_palette_probe PRIVATE posecast::client nlohmann_json::nlohmann_json)
 if(POSECAST_WEB_MISSING)
   add_test(NAME web_viewer COMMAND sh -c
            "echo 'web_viewer: ${POSECAST_WEB_MISSING}'; [ \"$CI\" = true ] && exit 1; exit 77")
 else()
   add_test(NAME web_viewer
            COMMAND "${POSECAST_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/web_test.mjs"
-                   "$<TARGET_FILE:posecastd>" "${CMAKE_CURRENT_BINARY_DIR}/web_viewer.png")
+                   "$<TARGET_FILE:posecastd>" "$<TARGET_FILE:web_palette_probe>"
+                   "${CMAKE_CURRENT_BINARY_DIR}/web_viewer.png")
 endif()
 set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)

@@ -2,19 +2,25 @@
 // driven by playwright-core. Checks: static files and path rules; the page connects by itself,
 // decodes frames and sets its title; the compact palettes it decodes match the server's exact
 // (raw) palettes for the same ticks within the compact encoding's bound (PROTOCOL.md §7.6,
-// measured on skinned vertices); the picture shows the character where its CPU-skinned vertices
-// project; malformed WebSocket input closes that connection only.
-// usage: node web_test.mjs POSECASTD [SCREENSHOT.png]
+// measured on skinned vertices), and match the C++ client's decode of the same ticks
+// (web_palette_probe) within that bound per matrix (palette_compare.mjs, whose detection of a
+// perturbed palette is checked too); the picture shows the character where its CPU-skinned
+// vertices project; with ?token= and a (faked) gamepad the page sets the daemon's parameter and
+// fires its trigger, without a token it sends nothing; malformed WebSocket input closes that
+// connection only.
+// usage: node web_test.mjs POSECASTD WEB_PALETTE_PROBE [SCREENSHOT.png]
 // Exit 0 pass, 1 fail, 77 skipped (chromium/node modules missing and CI is not "true").
 import { spawn } from 'node:child_process';
-import { existsSync } from 'node:fs';
+import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import net from 'node:net';
+import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
+import { comparePalettes, perturb, rigGeometry } from './palette_compare.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
-const [posecastd, screenshotPath] = process.argv.slice(2);
+const [posecastd, probe, screenshotPath] = process.argv.slice(2);
 const chromiumPath = '/usr/bin/chromium';
 const ci = process.env.CI === 'true';
 
@@ -30,19 +36,25 @@ try {
   skipOrFail('playwright-core is not installed (npm ci --prefix tests)');
 }
 if (!existsSync(chromiumPath)) skipOrFail(`${chromiumPath} is missing (apt-get install chromium)`);
-if (!posecastd || !existsSync(posecastd)) {
-  console.error(`web_test: posecastd not found at '${posecastd}'`);
-  process.exit(1);
+for (const [name, file] of [['posecastd', posecastd], ['web_palette_probe', probe]]) {
+  if (!file || !existsSync(file)) {
+    console.error(`web_test: ${name} not found at '${file}'`);
+    process.exit(1);
+  }
 }
 
 let failures = 0;
+let gamepadSpeed = null;  // set once the gamepad has set the speed: checked after shutdown
 function check(ok, what) {
   console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
   if (!ok) failures++;
 }
 
 // --- the daemon ---------------------------------------------------------------------------
-const daemon = spawn(posecastd, ['--listen', '127.0.0.1:0', '--http', '127.0.0.1:0'], { stdio: ['ignore', 'ignore', 'pipe'] });
+// --state-dir: the entity's parameters are read back from it after shutdown (gamepad checks).
+const stateDir = mkdtempSync(path.join(os.tmpdir(), 'posecast-web-test-'));
+const daemon = spawn(posecastd, ['--listen', '127.0.0.1:0', '--http', '127.0.0.1:0', '--state-dir', stateDir],
+                     { stdio: ['ignore', 'ignore', 'pipe'] });
 let daemonLog = '';
 let daemonExit = null;
 daemon.on('exit', (code, signal) => { daemonExit = { code, signal }; });
@@ -69,6 +81,8 @@ try {
   daemon.kill('SIGTERM');
   await new Promise((resolve) => (daemonExit ? resolve() : daemon.on('exit', resolve)));
   check(daemonExit.code === 0, `posecastd exits 0 on SIGTERM (got ${JSON.stringify(daemonExit)})`);
+  if (gamepadSpeed !== null) checkSavedSpeed();
+  rmSync(stateDir, { recursive: true, force: true });
   if (failures) console.error(daemonLog);
   console.log(failures ? `${failures} check(s) failed` : 'all checks passed');
   process.exit(failures ? 1 : 0);
@@ -90,9 +104,10 @@ async function run() {
     headless: true,
     args: ['--no-sandbox', '--disable-gpu', '--enable-unsafe-swiftshader', '--disable-background-networking'],
   });
-  const open = async (query) => {
+  const open = async (query, initScript) => {
     const page = await browser.newPage({ viewport: { width: 480, height: 360 } });
     page.on('pageerror', (e) => console.error('page error:', e.message));
+    if (initScript) await page.addInitScript(initScript);
     await page.goto(`${base}/${query}`);
     try {
       await page.waitForFunction(() => document.title === 'posecast: live', null, { timeout: 30000 });
@@ -169,6 +184,63 @@ async function run() {
   check(comparison.maxRatio <= 1.001, `skinned-vertex error / (1e-4 H) = ${comparison.maxRatio.toFixed(3)} <= 1`);
   check(comparison.maxAbs > 0, 'compact palettes are a different path than raw (not bitwise identical)');
 
+  // --- compact palettes against the C++ client's decode of the same ticks ------------------
+  await compact.evaluate(() => { posecast.holdHistory = false; });
+  const probeFrames = await runProbe(5);
+  const entityIds = [...new Set(probeFrames.map((f) => f.entity))];
+  const geometries = new Map();
+  for (const id of entityIds) {
+    const geometry = await compact.evaluate((entityId) => {
+      const e = posecast.entities.get(entityId);
+      if (!e) return null;
+      const glb = e.rig.mesh;
+      return {
+        joints: e.rig.joints, meshWorld: Array.from(glb.meshWorld),
+        primitives: glb.primitives.map((p) => ({
+          position: Array.from(p.position),
+          sets: p.sets.map((s) => ({ joints: Array.from(s.joints), weights: Array.from(s.weights) })),
+        })),
+      };
+    }, id);
+    if (geometry) geometries.set(id, rigGeometry(geometry));
+  }
+  const pageFrames = await compact.evaluate((wanted) => wanted.map(([id, tick]) => posecast.palette(id, tick)),
+                                            probeFrames.map((f) => [f.entity, f.tick]));
+  const cpp = { ticks: 0, maxRatio: 0, worstJoint: -1, modelsEqual: true, sizesEqual: true };
+  let sample = null;
+  probeFrames.forEach((cf, i) => {
+    const pf = pageFrames[i];
+    const geo = geometries.get(cf.entity);
+    if (!pf || !geo) return;
+    if (pf.palette.length !== cf.palette.length || cf.palette.length !== 12 * geo.influenced.length) {
+      cpp.sizesEqual = false;
+      return;
+    }
+    const r = comparePalettes(geo, cf, pf);
+    if (!r.modelEqual) cpp.modelsEqual = false;
+    if (r.ratio > cpp.maxRatio) { cpp.maxRatio = r.ratio; cpp.worstJoint = r.joint; }
+    cpp.ticks++;
+    sample ??= { geo, cf, pf };
+  });
+  const probeTicks = probeFrames.map((f) => f.tick);
+  console.log(`C++ client comparison: probe ${span(probeTicks)}: ${JSON.stringify(cpp)}`);
+  check(cpp.ticks >= 30, `the page and the C++ client decoded ${cpp.ticks} common compact ticks`);
+  check(cpp.sizesEqual, 'palettes have one matrix per rig joint on both sides');
+  check(cpp.modelsEqual, 'model matrices equal the C++ client\'s exactly');
+  check(cpp.maxRatio <= 1, `per-matrix world error page vs C++ / (1e-4 H) = ${cpp.maxRatio.toExponential(2)} <= 1`);
+  // The comparator itself: a palette moved past the bound on one joint is caught, one moved
+  // within it is not.
+  if (sample) {
+    const { geo, cf, pf } = sample;
+    const j = geo.influenced.findIndex((v) => v.length > 0);
+    for (const kind of ['translation', 'linear']) {
+      const over = comparePalettes(geo, cf, perturb(geo, pf, j, 1.5, kind));
+      const under = comparePalettes(geo, cf, perturb(geo, pf, j, 0.5, kind));
+      check(over.ratio > 1 && over.joint === j && under.ratio <= 1,
+            `comparator: joint ${j} ${kind} moved 1.5x the bound fails (${over.ratio.toFixed(3)}), 0.5x passes (${under.ratio.toFixed(3)})`);
+    }
+  }
+
   // --- the picture: the character where its CPU-skinned vertices project -----------------
   const picture = await compact.evaluate(async () => {
     const { skinVertices, kBackground } = await import('./render.js');
@@ -221,11 +293,55 @@ async function run() {
   if (screenshotPath) await compact.screenshot({ path: screenshotPath });
   await compact.evaluate(() => { posecast.frozen = null; });
 
-  // --- controller role with the token ------------------------------------------------------
-  const controller = await open(`?token=${encodeURIComponent(addresses.token)}`);
+  // --- gamepad: controller with the token, silent without ---------------------------------
+  // A fake pad through the Gamepad API (navigator.getGamepads + gamepadconnected), and a record
+  // of the message types the page sends.
+  const fakePad = () => {
+    const pad = {
+      id: 'posecast test pad', index: 0, connected: true, mapping: 'standard', timestamp: 0,
+      axes: [0, -0.55, 0, 0], buttons: Array.from({ length: 17 }, () => ({ pressed: false, touched: false, value: 0 })),
+    };
+    window.testPad = pad;
+    Object.defineProperty(navigator, 'getGamepads', { configurable: true, value: () => [pad, null, null, null] });
+    window.sentTypes = [];
+    const send = WebSocket.prototype.send;
+    WebSocket.prototype.send = function (data) {
+      window.sentTypes.push(new Uint8Array(data.buffer ?? data, data.byteOffset ?? 0, 1)[0]);
+      return send.call(this, data);
+    };
+    window.addEventListener('load', () => {
+      const e = new Event('gamepadconnected');
+      e.gamepad = pad;
+      window.dispatchEvent(e);
+    });
+  };
+  const kSetParameter = 30, kFireTrigger = 31;
+  const viewerPad = await open('', fakePad);
+  await viewerPad.waitForTimeout(1000);
+  const silent = await viewerPad.evaluate(() => ({ role: posecast.hello.role, gamepad: posecast.gamepad, sent: [...new Set(sentTypes)], control: posecast.control }));
+  check(silent.role === 1, 'a page without a token is a viewer');
+  check(silent.gamepad === 'posecast test pad', `the page sees the gamepad (${silent.gamepad})`);
+  check(!silent.sent.includes(kSetParameter) && !silent.sent.includes(kFireTrigger) && silent.control.sent === 0,
+        `without a token the page sends no control messages (sent types ${JSON.stringify(silent.sent)})`);
+  check(!/wander_stopped/.test(daemonLog), 'no controller has taken over the demo entity yet');
+  await viewerPad.close();
+
+  const controller = await open(`?token=${encodeURIComponent(addresses.token)}`, fakePad);
   check(await controller.evaluate(() => posecast.hello.role === 2), 'a page given ?token= is granted the controller role');
-  const viewerRole = await compact.evaluate(() => posecast.hello.role);
-  check(viewerRole === 1, 'a page without a token is a viewer');
+  gamepadSpeed = 4.4;
+  // Stick at -0.55: speed 4.4 (the page's mapping), a value the demo's wander never holds exactly.
+  await controller.waitForFunction(() => posecast.control.ok >= 1, null, { timeout: 10000 }).catch(() => {});
+  const afterStick = await controller.evaluate(() => ({ control: { ...posecast.control }, sent: [...sentTypes], errors: posecast.errors }));
+  check(afterStick.control.ok >= 1 && afterStick.sent.includes(kSetParameter) && afterStick.errors.length === 0,
+        `stick: SetParameter sent and answered Ok ${JSON.stringify(afterStick.control)} ${JSON.stringify(afterStick.errors)}`);
+  await waitFor(() => /wander_stopped id=\d+ reason=controller_set/.test(daemonLog), 5000);
+  check(/wander_stopped id=\d+ reason=controller_set/.test(daemonLog), 'the daemon hands the entity to the controller (wander_stopped in its log)');
+  await controller.evaluate(() => { testPad.buttons[0] = { pressed: true, touched: true, value: 1 }; });
+  await controller.waitForFunction((n) => posecast.control.ok > n, afterStick.control.ok, { timeout: 10000 }).catch(() => {});
+  const afterButton = await controller.evaluate(() => ({ control: { ...posecast.control }, sent: [...sentTypes], errors: posecast.errors }));
+  check(afterButton.control.ok === afterStick.control.ok + 1 && afterButton.sent.includes(kFireTrigger) && afterButton.errors.length === 0,
+        `button 0: FireTrigger sent once and answered Ok ${JSON.stringify(afterButton.control)}`);
+  await controller.close();
 
   // --- malformed WebSocket input closes that connection only ------------------------------
   const tickBefore = await compact.evaluate(() => posecast.lastFrame.tick);
@@ -260,6 +376,41 @@ async function run() {
   check(after.closed === null && after.tick > tickBefore, `the other page keeps streaming (tick ${tickBefore} -> ${after.tick})`);
   check(rawAfter.closed === null, 'the page that sent the bad messages on other sockets keeps its own stream');
   check(daemonExit === null, 'posecastd is still running');
+}
+
+// After shutdown: the state directory holds the speed the gamepad set, and the wander is off.
+function checkSavedSpeed() {
+  let state;
+  try {
+    state = JSON.parse(readFileSync(path.join(stateDir, 'state.json'), 'utf8'));
+  } catch (e) {
+    check(false, `state.json readable after shutdown: ${e.message}`);
+    return;
+  }
+  const demo = state.entities?.[0];
+  const speed = demo?.params?.speed;
+  check(typeof speed === 'number' && Math.abs(speed - gamepadSpeed) < 1e-5 && demo.wander === false,
+        `the daemon's entity parameter is the gamepad's: speed ${speed} (want ${gamepadSpeed}), wander ${demo?.wander}`);
+}
+
+async function waitFor(condition, ms) {
+  for (const end = Date.now() + ms; !condition() && Date.now() < end;) await new Promise((r) => setTimeout(r, 50));
+}
+
+// The C++ client's decode: web_palette_probe on the daemon's TCP port for `seconds`; its JSON
+// lines as objects.
+function runProbe(seconds) {
+  return new Promise((resolve, reject) => {
+    const child = spawn(probe, [`127.0.0.1:${addresses.tcp}`, String(seconds)], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '', err = '';
+    child.stdout.on('data', (c) => { out += c; });
+    child.stderr.on('data', (c) => { err += c; });
+    child.on('exit', (code) => {
+      if (code !== 0) { reject(new Error(`web_palette_probe exited ${code}: ${err}`)); return; }
+      console.log(err.trim());
+      resolve(out.split('\n').filter((l) => l).map((l) => JSON.parse(l)));
+    });
+  });
 }
 
 // Upgrades a plain TCP socket to WebSocket by hand, then sends `frame`; true when the server

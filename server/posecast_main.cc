@@ -26,6 +26,7 @@ constexpr Command kCommands[] = {
     Command{"hid",
             "hid replay FILE [--descriptor F] [--json] [--realtime] | list | monitor [SELECTOR]",
             RunHid},
+    Command{"take", "take export TAKE --out clip.glb [--name NAME] | replay TAKE [--json]", RunTake},
     Command{"export-default", "export-default OUT.glb", RunExportDefault},
     Command{"demo", "demo [--out FILE.glb]", RunDemo},
     Command{"watch", "watch HOST:PORT [--seconds S] [--encoding compact|raw] [--transport udp|tcp] [--json]", RunWatch},

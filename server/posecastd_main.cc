@@ -1,6 +1,7 @@
 // posecastd: the fixed-tick animation daemon. Flags (relied on by checks outside the project):
 //   posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR] [--config FILE]
 //             [--for DURATION] [--http HOST:PORT]
+//             [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -10,6 +11,7 @@
 #include <string_view>
 
 #include "server/daemon/config.h"
+#include "server/daemon/live_input.h"
 #include "server/daemon/log.h"
 #include "server/daemon/server.h"
 #ifdef POSECAST_HAVE_WEB
@@ -21,6 +23,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
     "                 [--config FILE] [--for DURATION] [--http HOST:PORT]\n"
+    "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]\n"
     "\n"
     "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
     "streams joint palettes to clients over TCP.\n"
@@ -34,6 +37,13 @@ constexpr const char* kUsage =
     "  --for DURATION       run that long (e.g. 10s, 2m, 500ms), print tick statistics, exit 0\n"
     "  --http HOST:PORT     serve the browser viewer at http://HOST:PORT/ and the protocol over\n"
     "                       WebSocket at /ws (default: off)\n"
+    "  --hid-replay FILE    feed a controller recording (.hidrecord, .events, .usbtrace.txt)\n"
+    "                       through the live input path, paced by its timestamps, instead of\n"
+    "                       the hidraw/libusb devices (bindings: server/input/README.md)\n"
+    "  --hid-descriptor F   report descriptor (.desc.hex) for an .events recording (default:\n"
+    "                       the recording's name with .events replaced by .desc.hex)\n"
+    "  --take-dir DIR       record takes into DIR: entities with record = true (or, when none\n"
+    "                       says so, every entity with bindings); see `posecast take`\n"
     "  --help               print this help and exit\n"
     "\n"
     "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
@@ -50,6 +60,7 @@ int Usage(const char* problem) {
 int main(int argc, char** argv) {
   using namespace posecast::daemon;
   std::optional<std::string> listen, metrics, state_dir, config_path, for_text, http;
+  std::optional<std::string> hid_replay, hid_descriptor, take_dir;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     if (arg == "--help" || arg == "-h") {
@@ -68,6 +79,9 @@ int main(int argc, char** argv) {
     else if (arg == "--config") ok = value(config_path);
     else if (arg == "--for") ok = value(for_text);
     else if (arg == "--http") ok = value(http);
+    else if (arg == "--hid-replay") ok = value(hid_replay);
+    else if (arg == "--hid-descriptor") ok = value(hid_descriptor);
+    else if (arg == "--take-dir") ok = value(take_dir);
     else return Usage(("unknown argument '" + std::string(arg) + "'").c_str());
     if (!ok) return Usage(("missing value for " + std::string(arg)).c_str());
   }
@@ -115,6 +129,20 @@ int main(int argc, char** argv) {
     log.Flush();
     return 1;
   }
+  // Controllers, bindings and takes (nothing runs when the config has no bindings).
+  LiveInputFlags input_flags;
+  input_flags.hid_replay = hid_replay.value_or("");
+  input_flags.hid_descriptor = hid_descriptor.value_or("");
+  if (take_dir) input_flags.take_dir = *take_dir;
+  if (config_path) input_flags.config_label = std::filesystem::path(*config_path).filename().string();
+  std::vector<std::string> input_problems;
+  std::unique_ptr<LiveInput> live_input =
+      LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);
+  if (live_input == nullptr) {
+    for (const std::string& p : input_problems) log.Printf("posecastd: %s", p.c_str());
+    log.Flush();
+    return 1;
+  }
 #ifdef POSECAST_HAVE_WEB
   // The browser transport bridges each WebSocket to a session on the client listener.
   std::unique_ptr<posecast::web::WebServer> web;
@@ -141,9 +169,12 @@ int main(int argc, char** argv) {
                http_address.host.c_str(), static_cast<unsigned>(web->port()));
   }
   const int status = server.Run(for_ns);
+  live_input->Stop();
   if (web) web->Stop();
   return status;
 #else
-  return server.Run(for_ns);
+  const int status = server.Run(for_ns);
+  live_input->Stop();
+  return status;
 #endif
 }

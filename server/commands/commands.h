@@ -18,6 +18,7 @@ struct Command {
 // The table lives in posecast_main.cc; each entry's function lives in commands/<name>.cc.
 
 int RunHid(Args args);  // commands/hid.cc
+int RunTake(Args args);  // commands/take.cc: take export | replay
 
 // export_default.cc: `posecast export-default OUT.glb`.
 int RunExportDefault(Args args);

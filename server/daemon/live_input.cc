@@ -1,0 +1,108 @@
+#include "server/daemon/live_input.h"
+
+#include "server/daemon/engine.h"
+#include "server/input/replay_source.h"
+#include "server/input/replay_track.h"
+
+namespace posecast::daemon {
+
+LiveInput::~LiveInput() { Stop(); }
+
+std::string EventsSidecar(const std::string& events_path) {
+  const std::string suffix = ".events";
+  if (events_path.size() <= suffix.size() ||
+      events_path.compare(events_path.size() - suffix.size(), suffix.size(), suffix) != 0) {
+    return {};
+  }
+  std::string sidecar = events_path.substr(0, events_path.size() - suffix.size()) + ".desc.hex";
+  std::error_code ec;
+  return std::filesystem::exists(sidecar, ec) ? sidecar : std::string();
+}
+
+std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
+                                            const DaemonConfig& config, Engine& engine,
+                                            LogRing& log, std::vector<std::string>* problems) {
+  std::unique_ptr<LiveInput> live(new LiveInput());
+  live->engine_ = &engine;
+  bool any_record = false;
+  for (const EntityConfig& e : config.entities) any_record = any_record || e.input.record;
+  const bool needs_input = Puppet::NeedsInput(config) || !flags.hid_replay.empty();
+  if (!needs_input && (flags.take_dir.empty() || !any_record)) {
+    if (!flags.take_dir.empty()) {
+      log.Printf("posecastd: warn take_dir=%s but no entity has bindings or record = true",
+                 flags.take_dir.string().c_str());
+    }
+    return live;  // nothing to do: no hub, no hooks
+  }
+  if (needs_input) {
+    std::string error;
+    if (!input::LoadPadMappings(input::DefaultPadsFile(), live->pads_, error)) {
+      log.Printf("posecastd: warn pad_mappings problem=\"%s\" (raw values only)", error.c_str());
+    }
+    std::vector<std::unique_ptr<input::DeviceSource>> sources;
+    if (!flags.hid_replay.empty()) {
+      std::string descriptor = flags.hid_descriptor;
+      if (descriptor.empty()) descriptor = EventsSidecar(flags.hid_replay);
+      input::ReplayTrack track;
+      if (!input::LoadReplayTrack(flags.hid_replay, descriptor, "", track, error)) {
+        problems->push_back("--hid-replay: " + error);
+        return nullptr;
+      }
+      for (const std::string& w : track.warnings) {
+        log.Printf("posecastd: warn hid_replay problem=\"%s\"", w.c_str());
+      }
+      const std::string name = std::filesystem::path(flags.hid_replay).filename().string();
+      input::ReplaySourceOptions options;
+      LogRing* ring = &log;
+      options.on_start = [ring, name](int64_t t0_ns, size_t reports) {
+        ring->Printf("posecastd: info hid_replay file=%s reports=%zu t0_ns=%lld", name.c_str(),
+                     reports, static_cast<long long>(t0_ns));
+      };
+      sources.push_back(input::MakeReplaySource(std::move(track), name, std::move(options)));
+    } else {
+      std::string why;
+      if (auto s = input::MakeHidapiSource(why)) sources.push_back(std::move(s));
+      else log.Printf("posecastd: warn hidapi problem=\"%s\"", why.c_str());
+      why.clear();
+      if (auto s = input::MakeLibusbSource(why)) sources.push_back(std::move(s));
+      else log.Printf("posecastd: warn libusb problem=\"%s\"", why.c_str());
+    }
+    input::HubOptions hub_options;
+    hub_options.mappings = &live->pads_;
+    LogRing* ring = &log;
+    hub_options.log = [ring](std::string_view line) {
+      ring->Printf("posecastd: input %.*s", static_cast<int>(line.size()), line.data());
+    };
+    live->hub_ = std::make_unique<input::InputHub>(std::move(sources), std::move(hub_options));
+  }
+  PuppetOptions options;
+  options.label = flags.config_label.empty() ? "config" : flags.config_label;
+  options.take_dir = flags.take_dir;
+  options.record_all = true;
+  live->puppet_ = Puppet::Create(config, engine, live->hub_.get(), options, problems);
+  if (live->puppet_ == nullptr) return nullptr;
+  Puppet* puppet = live->puppet_.get();
+  engine.set_input_hook([puppet](int64_t tick, int advance) { puppet->OnInput(tick, advance); });
+  engine.set_evaluated_hook(
+      [puppet](int64_t tick, int advance) { puppet->OnEvaluated(tick, advance); });
+  engine.set_input_observer(
+      [puppet](int64_t tick, const Command& c) { puppet->OnCommand(tick, c); });
+  for (const auto& file : puppet->take_files()) {
+    log.Printf("posecastd: info take file=%s", file.string().c_str());
+  }
+  if (live->hub_) live->hub_->Start();
+  return live;
+}
+
+void LiveInput::Stop() {
+  if (hub_) hub_->Stop();
+  if (engine_ != nullptr) {
+    engine_->set_input_hook(nullptr);
+    engine_->set_evaluated_hook(nullptr);
+    engine_->set_input_observer(nullptr);
+  }
+  puppet_.reset();  // closes the takes
+  engine_ = nullptr;
+}
+
+}  // namespace posecast::daemon

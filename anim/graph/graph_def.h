@@ -82,6 +82,9 @@ struct StateDef {
 
 enum class Curve : uint8_t { kLinear, kSmoothStep, kEaseIn, kEaseOut };
 enum class Interrupt : uint8_t { kNone, kAny, kHigherPriority };
+// kInertialize: the target enters at full weight and the offset from the previous output decays
+// over the duration (anim/README.md, "Inertialization").
+enum class TransitionMode : uint8_t { kCrossfade, kInertialize };
 
 struct TransitionDef {
   std::string name;        // "<from>-><to>" unless named
@@ -93,6 +96,7 @@ struct TransitionDef {
   double exit_seconds = -1.0;     // < 0: none
   double duration = 0.0;          // seconds
   Curve curve = Curve::kLinear;
+  TransitionMode mode = TransitionMode::kCrossfade;
   Interrupt interrupt = Interrupt::kAny;
   int priority = 0;
   int declaration = 0;

@@ -42,6 +42,21 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
   models_.resize(slots);
   overrides_.resize(slots);
   override_set_.assign(slots, 0);
+  inertial_index_.assign(g.machine_slots.size(), -1);
+  for (size_t slot = 0; slot < g.machine_slots.size(); ++slot) {
+    const MachineDef& machine = g.machines[g.machine_slots[slot].machine];
+    const bool inertializes =
+        std::any_of(machine.transitions.begin(), machine.transitions.end(),
+                    [](const TransitionDef& t) { return t.mode == TransitionMode::kInertialize; });
+    if (!inertializes) continue;
+    inertial_index_[slot] = static_cast<int>(inertial_.size());
+    InertialState& state = inertial_.emplace_back();
+    state.out[0].resize(slots);
+    state.out[1].resize(slots);
+    state.target.resize(slots);
+    state.x0.resize(2 * static_cast<size_t>(slots));
+    state.v0.resize(2 * static_cast<size_t>(slots));
+  }
   palette_.resize(skeleton_->num_joints());
   events_.resize(kMaxEventsPerTick);
   const size_t transitions_cap =
@@ -222,6 +237,7 @@ void GraphInstance::Advance(int ticks) {
   SmoothParams();
   std::fill(transitions_this_tick_.begin(), transitions_this_tick_.end(), 0);
   for (size_t l = 0; l < g.layers.size(); ++l) StepMachine(g.layer_slot[l], tick, ticks);
+  advance_ticks_ = ticks;
   // Triggers nobody consumed this tick age; they expire after ttl_ticks evaluated ticks.
   for (int bit = 0; bit < kMaxTriggers; ++bit) {
     const uint64_t mask = uint64_t{1} << bit;
@@ -303,8 +319,17 @@ void GraphInstance::EnterState(int slot, int state, int transition, int64_t tick
   active.transition = static_cast<int16_t>(transition);
   if (transition >= 0) {
     const TransitionDef& tr = machine.transitions[transition];
-    active.fade_duration = tr.duration;
-    active.fade_weight = tr.duration > 0.0 ? 0.0f : 1.0f;
+    // An inertializing transition settles the stack at once, like a cut; its offset decays in
+    // Inertialize() on this machine's output.
+    const bool fades = tr.mode == TransitionMode::kCrossfade && tr.duration > 0.0;
+    active.fade_duration = fades ? tr.duration : 0.0;
+    active.fade_weight = fades ? 0.0f : 1.0f;
+    if (tr.mode == TransitionMode::kInertialize && tr.duration > 0.0 &&
+        inertial_index_[slot] >= 0) {
+      InertialState& inertial = inertial_[inertial_index_[slot]];
+      inertial.request_tick = tick;
+      inertial.request_transition = static_cast<int16_t>(transition);
+    }
   }
   if (m.count == 0 || active.fade_weight >= 1.0f) {
     m.count = 0;
@@ -401,6 +426,7 @@ bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
     if (tr.to == top.state && !tr.from_explicit_self) continue;
     if (running != nullptr && running->interrupt == Interrupt::kHigherPriority &&
         tr.priority <= running->priority) {
+  if (running == nullptr) InertialRunning(slot, tick, &running);
       continue;
     }
     // Times accumulate tick by tick in doubles; an exit time reached up to that rounding counts.
@@ -409,7 +435,11 @@ bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
     if (tr.exit_seconds >= 0.0 && top.elapsed + kTimeTolerance < tr.exit_seconds) continue;
     uint64_t consumed = 0;
     if (!tr.when.empty() && !tr.when.EvaluateBool(Context(&top, &consumed))) continue;
-    if (m.count == kMaxActiveStates && tr.duration > 0.0) return false;  // stack full: wait
+    // Stack full: a crossfade waits (a cut or an inertializing transition settles the stack).
+    if (m.count == kMaxActiveStates && tr.duration > 0.0 &&
+        tr.mode == TransitionMode::kCrossfade) {
+      return false;
+    }
     pending_triggers_ &= ~consumed;
     if (num_started_ < started_.size()) {
       started_[num_started_++] = &g.machine_slots[slot].transition_labels[t];

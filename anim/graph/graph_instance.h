@@ -35,6 +35,31 @@ struct MachineState {
   int64_t last_tick = 0;  // tick at which it was last stepped or (re)entered
 };
 
+// Inertialization state of one machine slot that has inertializing transitions. The slot's last
+// two outputs give the output velocity when a transition fires; the offset from that output to
+// the new state then decays as a quintic (anim/README.md, "Inertialization"). Buffers are sized
+// in the constructor (one entry per skeleton slot; offsets hold rotation, translation pairs).
+struct InertialState {
+  enum Phase : uint8_t { kIdle, kExtrapolating, kDecaying };
+  uint8_t phase = kIdle;
+  int16_t transition = -1;  // sorted index of the inertializing transition that is running
+  int64_t fire_tick = -1;   // tick it fired
+  int64_t out_tick[2] = {-1, -1};  // ticks of out[0] (last output) and out[1] (the one before)
+  int64_t target_tick = -1;        // tick of `target` (kExtrapolating)
+  double duration = 0.0;           // transition duration, from the fire tick
+  double elapsed = 0.0;            // seconds since the fire tick
+  double length = 0.0;             // quintic length (kDecaying)
+  double tau = 0.0;                // seconds into the quintic
+  std::vector<anim::Transform> out[2];
+  std::vector<anim::Transform> target;    // the new state's pose on the fire tick
+  std::vector<glm::vec3> x0, v0;          // offset and its velocity at tau 0, per slot (r, t)
+  // Not state (not snapshotted): the request made by this tick's transition, the tick last
+  // evaluated (a slot evaluated twice in one tick gives the same output).
+  int64_t request_tick = -1;
+  int16_t request_transition = -1;
+  int64_t eval_tick = -1;
+};
+
 struct GraphEvent {
   const std::string* name = nullptr;  // owned by the GraphDef
   int64_t tick = 0;
@@ -118,6 +143,10 @@ class GraphInstance {
   // Replaces the runtime state with a Snapshot() of an instance of the same graph and rig.
   // The bytes are untrusted: on any problem returns false with *error set and leaves this
   // instance unchanged. The next Tick() continues exactly as the snapshotted instance would.
+  // Null for machine slots without inertializing transitions.
+  const InertialState* inertial_state(int slot) const {
+    return inertial_index_[slot] < 0 ? nullptr : &inertial_[inertial_index_[slot]];
+  }
   bool Restore(std::string_view bytes, std::string* error);
 
  private:
@@ -144,6 +173,8 @@ class GraphInstance {
   std::span<anim::Transform> Buffer(int index);
   EvalContext Context(const ActiveState* active, uint64_t* consumed) const;
 
+  void Inertialize(int slot, std::span<anim::Transform> pose);
+  bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
   std::shared_ptr<const GraphDef> graph_;
   const anim::Skeleton* skeleton_;
   int64_t next_tick_ = 0;
@@ -176,3 +207,6 @@ class GraphInstance {
 };
 
 }  // namespace posecast::graph
+  std::vector<int> inertial_index_;         // per machine slot: index into inertial_, or -1
+  std::vector<InertialState> inertial_;
+  int advance_ticks_ = 1;                   // ticks covered by the Advance being evaluated

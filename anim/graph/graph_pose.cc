@@ -101,6 +101,7 @@ void GraphInstance::EvaluateMachinePose(int slot, std::span<const anim::Transfor
     const float u = m.stack[i].fade_weight;
     for (size_t s = 0; s < out.size(); ++s) out[s] = Crossfade(out[s], incoming[s], u);
   }
+  if (inertial_index_[slot] >= 0) Inertialize(slot, out);
 }
 
 void GraphInstance::EvaluatePose() {

@@ -254,7 +254,7 @@ void Loader::ReadTransition(const toml::table& t, int machine, const std::string
   const MachineDef& m = def_->machines[machine];
   CheckKeys(t,
             {"name", "from", "to", "when", "exit_time_normalized", "exit_time_seconds",
-             "duration_seconds", "curve", "interrupt", "priority"},
+             "duration_seconds", "curve", "interrupt", "priority", "mode"},
             where, problems_);
   std::string to_name;
   if (auto to = ReadString(t, "to", where, problems_, true)) {
@@ -318,6 +318,14 @@ void Loader::ReadTransition(const toml::table& t, int machine, const std::string
     else
       problems_.Add(Join(where, "curve"),
                     "unknown curve '" + *curve + "' (linear, smoothstep, ease_in, ease_out)");
+  }
+  if (auto mode = ReadString(t, "mode", where, problems_, false)) {
+    if (*mode == "crossfade")
+      tr.mode = TransitionMode::kCrossfade;
+    else if (*mode == "inertialize")
+      tr.mode = TransitionMode::kInertialize;
+    else
+      problems_.Add(Join(where, "mode"), "unknown mode '" + *mode + "' (crossfade, inertialize)");
   }
   if (auto policy = ReadString(t, "interrupt", where, problems_, false)) {
     if (*policy == "none")

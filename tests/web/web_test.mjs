@@ -17,7 +17,7 @@ import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { comparePalettes, perturb, rigGeometry } from './palette_compare.mjs';
+import { comparePalettes, frameBound, perturb, rigGeometry } from './palette_compare.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const [posecastd, probe, screenshotPath] = process.argv.slice(2);
@@ -128,10 +128,29 @@ async function run() {
   check(errors.frames > 30 && errors.decode === 0 && errors.errors.length === 0,
         `compact page decoded ${errors.frames} frames, ${errors.decode} decode errors ${JSON.stringify(errors.errors.slice(0, 3))}`);
 
+  // Rest geometry of every entity's rig: H and the vertices each joint moves (palette_compare.mjs).
+  const geometries = new Map();
+  for (const id of await compact.evaluate(() => [...posecast.entities.keys()])) {
+    const geometry = await compact.evaluate((entityId) => {
+      const e = posecast.entities.get(entityId);
+      if (!e) return null;
+      const glb = e.rig.mesh;
+      return {
+        joints: e.rig.joints, meshWorld: Array.from(glb.meshWorld),
+        primitives: glb.primitives.map((p) => ({
+          position: Array.from(p.position),
+          sets: p.sets.map((s) => ({ joints: Array.from(s.joints), weights: Array.from(s.weights) })),
+        })),
+      };
+    }, id);
+    if (geometry) geometries.set(id, rigGeometry(geometry));
+  }
+
   // --- compact palettes against the server's exact ones ----------------------------------
   // Both pages keep their last 600 frames (10 s); read them at the same moment.
   const [rawHistory] = await Promise.all([raw.evaluate(() => [...posecast.history.values()]),
                                           compact.evaluate(() => { posecast.holdHistory = true; })]);
+  for (const f of rawHistory) for (const e of f.entities) e.bound = geometries.has(e.id) ? frameBound(geometries.get(e.id), e.model) : NaN;
   const comparison = await compact.evaluate(async (rawFrames) => {
     const { skinVertices } = await import('./render.js');
     const results = { ticks: 0, maxRatio: 0, modelsEqual: true, maxAbs: 0 };
@@ -141,24 +160,7 @@ async function run() {
       for (const re of rf.entities) {
         const ce = cf.entities.find((e) => e.id === re.id);
         if (!ce) continue;
-        const rig = [...posecast.entities.values()].find((e) => e.id === re.id).rig;
-        const glb = rig.mesh;
-        // H: diagonal of the rest-pose world box (mesh node's world matrix at rest).
-        const w = glb.meshWorld;
-        const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
-        let meshScale = 0;
-        for (let c = 0; c < 3; ++c) meshScale = Math.max(meshScale, Math.hypot(w[4 * c], w[4 * c + 1], w[4 * c + 2]));
-        for (const p of glb.primitives) for (let v = 0; v < p.count; ++v) {
-          const [x, y, z] = [p.position[3 * v], p.position[3 * v + 1], p.position[3 * v + 2]];
-          for (let k = 0; k < 3; ++k) {
-            const q = w[k] * x + w[4 + k] * y + w[8 + k] * z + w[12 + k];
-            min[k] = Math.min(min[k], q); max[k] = Math.max(max[k], q);
-          }
-        }
-        const H = Math.hypot(...max.map((v, k) => v - min[k]));
-        let modelScale = 0;
-        for (let c = 0; c < 3; ++c) modelScale = Math.max(modelScale, Math.hypot(re.model[3 * c], re.model[3 * c + 1], re.model[3 * c + 2]));
-        const placementScale = modelScale / meshScale;
+        const glb = posecast.entities.get(re.id).rig.mesh;
         if (re.model.some((v, k) => v !== ce.model[k])) results.modelsEqual = false;
         const morph = [];
         for (const p of glb.primitives) {
@@ -166,7 +168,7 @@ async function run() {
           const b = skinVertices(p, new Float64Array(ce.palette), ce.model, morph);
           for (let v = 0; v < p.count; ++v) {
             const d = Math.hypot(a[3 * v] - b[3 * v], a[3 * v + 1] - b[3 * v + 1], a[3 * v + 2] - b[3 * v + 2]);
-            results.maxRatio = Math.max(results.maxRatio, d / (1e-4 * H * placementScale));
+            results.maxRatio = Math.max(results.maxRatio, d / re.bound);
           }
         }
         for (let k = 0; k < re.palette.length; ++k) results.maxAbs = Math.max(results.maxAbs, Math.abs(re.palette[k] - ce.palette[k]));
@@ -187,23 +189,6 @@ async function run() {
   // --- compact palettes against the C++ client's decode of the same ticks ------------------
   await compact.evaluate(() => { posecast.holdHistory = false; });
   const probeFrames = await runProbe(5);
-  const entityIds = [...new Set(probeFrames.map((f) => f.entity))];
-  const geometries = new Map();
-  for (const id of entityIds) {
-    const geometry = await compact.evaluate((entityId) => {
-      const e = posecast.entities.get(entityId);
-      if (!e) return null;
-      const glb = e.rig.mesh;
-      return {
-        joints: e.rig.joints, meshWorld: Array.from(glb.meshWorld),
-        primitives: glb.primitives.map((p) => ({
-          position: Array.from(p.position),
-          sets: p.sets.map((s) => ({ joints: Array.from(s.joints), weights: Array.from(s.weights) })),
-        })),
-      };
-    }, id);
-    if (geometry) geometries.set(id, rigGeometry(geometry));
-  }
   const pageFrames = await compact.evaluate((wanted) => wanted.map(([id, tick]) => posecast.palette(id, tick)),
                                             probeFrames.map((f) => [f.entity, f.tick]));
   const cpp = { ticks: 0, maxRatio: 0, worstJoint: -1, modelsEqual: true, sizesEqual: true };

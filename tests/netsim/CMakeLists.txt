@@ -11,3 +11,4 @@ posecast_defaults(posecast-netsim)
 target_link_libraries(posecast-netsim PRIVATE posecast_netsim)
 
 posecast_add_test(netsim_test SOURCES link_test.cc LIBS posecast_netsim)
+posecast_add_test(udp_core_test SOURCES udp_core_test.cc LIBS posecast_daemon)

@@ -109,6 +109,21 @@ struct MachineDef {
   std::vector<TransitionDef> transitions;  // sorted: priority high first, then declaration
 };
 
+// A procedural channel ([[channels]] in the file): a joint's local rotation (axis, angle
+// expression in radians) and/or translation (three float expressions), evaluated from the
+// parameters every tick after the layers and before joint overrides (anim/README.md).
+enum class ChannelBase : uint8_t { kRest, kPose, kNone };
+struct ChannelDef {
+  int slot = 0;  // skeleton slot
+  ChannelBase base = ChannelBase::kRest;  // what the rotation / translation is applied to
+  bool has_rotation = false;
+  glm::vec3 axis{0.0f, 0.0f, 1.0f};  // unit
+  Expression angle;                  // float, radians
+  bool has_translation = false;
+  Expression translation[3];  // float, metres
+  Expression weight;          // float, clamped to [0, 1] each tick
+};
+
 struct LayerDef {
   std::string name;
   int machine = 0;
@@ -152,3 +167,4 @@ struct GraphDef {
 };
 
 }  // namespace posecast::graph
+  std::vector<ChannelDef> channels;  // in declaration order

@@ -174,6 +174,9 @@ class GraphInstance {
   EvalContext Context(const ActiveState* active, uint64_t* consumed) const;
 
   void Inertialize(int slot, std::span<anim::Transform> pose);
+  void ApplyChannels(std::span<anim::Transform> pose);
+  bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
+  void Inertialize(int slot, std::span<anim::Transform> pose);
   bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
   std::shared_ptr<const GraphDef> graph_;
   const anim::Skeleton* skeleton_;

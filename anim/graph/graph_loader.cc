@@ -21,7 +21,7 @@ namespace internal {
 void Loader::Run(const toml::table& root) {
   CheckKeys(root,
             {"format", "rig", "tick_hz", "max_transitions_per_tick", "params", "clips", "masks",
-             "layers", "machines", "override_mask"},
+             "layers", "machines", "override_mask", "ik", "channels"},
             "", problems_);
   if (auto format = ReadString(root, "format", "", problems_, false)) {
     if (*format != "posecast-graph/1") {
@@ -49,6 +49,7 @@ void Loader::Run(const toml::table& root) {
       def_->override_mask = found->second;
     }
   }
+  ReadChannels(root);
   // Machines are named first so layers and nested states can refer to any of them.
   if (const toml::node* node = root.get("machines")) {
     if (const toml::table* machines = node->as_table()) {

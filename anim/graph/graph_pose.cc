@@ -142,6 +142,7 @@ void GraphInstance::EvaluatePose() {
       }
     }
   }
+  ApplyChannels(accumulated);
   ApplyJointOverrides(accumulated);
   anim::LocalToModelJob fk;
   fk.skeleton = skeleton_;

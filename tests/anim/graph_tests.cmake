@@ -10,3 +10,4 @@ endif()
 # Issue 5 (helper inert): joint overrides, procedural channels, inertialization.
 posecast_add_test(graph_override_test SOURCES graph_override_test.cc LIBS posecast_graph)
 posecast_add_test(graph_inertial_test SOURCES graph_inertial_test.cc LIBS posecast_graph)
+posecast_add_test(graph_channel_test SOURCES graph_channel_test.cc LIBS posecast_graph)

@@ -13,3 +13,13 @@ posecast_add_test(input_replay_cli_test
 if(TARGET posecast)
   add_dependencies(input_replay_cli_test posecast)
 endif()
+# Controller bindings, the replay source and takes (server/daemon/{bindings,puppet,take}).
+posecast_add_test(input_bindings_test
+  SOURCES bindings_test.cc
+  LIBS posecast_daemon posecast_graph posecast_alloc_counter)
+posecast_add_test(input_live_test
+  SOURCES live_test.cc
+  LIBS posecast_daemon posecast_client posecast::input)
+if(TARGET posecast AND TARGET posecastd)
+  add_dependencies(input_live_test posecast posecastd)
+endif()

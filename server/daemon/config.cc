@@ -191,6 +191,8 @@ void ParseLimits(Parser& p, const toml::table& table, Limits& limits) {
       if (p.Int(node, place, 65536, int64_t{1} << 32, &v)) limits.send_queue_bytes = static_cast<size_t>(v);
     } else if (key == "history_ticks") {
       if (p.Int(node, place, 1, 100000, &v)) limits.history_ticks = static_cast<int>(v);
+    } else if (key == "max_entities") {
+      if (p.Int(node, place, 1, 4096, &v)) limits.max_entities = static_cast<int>(v);
     } else {
       p.Problem(place, "unknown key");
     }

@@ -33,6 +33,7 @@ struct Limits {
   size_t send_queue_bytes = 8u << 20;     // per session, control replies waiting
   int64_t write_stall_timeout_ns = 5'000'000'000;  // a write in flight this long: disconnect
   int history_ticks = 120;                // pose history per entity
+  int max_entities = 1024;                // live entities (config + EntityCreate), <= 4096
 };
 
 struct RigConfig {
@@ -93,7 +94,7 @@ struct ConfigResult {
 //   tick_rate = 60  workers = 1  controller_tokens = ["t1", ...]  (or controller_token = "t")
 //   [limits] max_clients, handshake_timeout ("5s"), max_message_bytes, max_messages_per_second,
 //            message_burst, send_queue_frames, send_queue_bytes, write_stall_timeout,
-//            history_ticks
+//            history_ticks, max_entities
 //   [rigs.NAME] path = "x.glb"            [graphs.NAME] path = "g.toml" rig = "NAME"
 //   [[entities]] id, graph, position = [x,y,z], rotation = [x,y,z,w], scale, wander, seed,
 //                params = { speed = 1.5, mode = "run", aim = [0.1, 0.2] }

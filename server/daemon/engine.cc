@@ -5,6 +5,8 @@
 #include <cstdarg>
 #include <optional>
 
+#include "protocol/wire.h"
+
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_loader.h"
 #include "protocol/frame.h"
@@ -14,6 +16,25 @@ namespace posecast::daemon {
 using protocol::Encoding;
 using protocol::WireError;
 
+namespace {
+// Wire bytes of one event at most: tick, sub_tick, entity id, kind, name (u16 length + 64).
+constexpr size_t kEventWireBytes = 4 + 4 + 4 + 1 + 2 + protocol::kMaxNameBytes;
+constexpr size_t kEventsBound =
+    protocol::kMessageHeaderBytes + 2 + kEventQueuePerSubscriber * kEventWireBytes;
+}  // namespace
+
+// Identity and the captured state of an entity for the state writer. The metadata is fixed at
+// creation; `instance` and `wander` are overwritten by CaptureShadows (tick thread, under
+// shadow_mutex_) and read by CollectSnapshot (writer thread, under the same mutex).
+struct Engine::Shadow {
+  uint32_t id = 0;
+  std::string name, graph_name, rig_name;
+  protocol::Placement placement;
+  uint64_t seed = 1;
+  bool wander = false;
+  std::unique_ptr<graph::GraphInstance> instance;
+};
+
 struct Engine::Entity {
   uint32_t id = 0;
   std::string name, graph_name;
@@ -22,6 +43,7 @@ struct Engine::Entity {
   protocol::Placement placement;
   glm::mat4 placement_matrix{1.0f};
   std::unique_ptr<graph::GraphInstance> instance;
+  std::shared_ptr<Shadow> shadow;
   bool wander = false;
   uint64_t seed = 1;
   int speed_param = -1, wave_param = -1;
@@ -37,20 +59,33 @@ struct Engine::Entity {
   std::shared_ptr<WorldHistory> history;
 };
 
+// An event waiting for its client's next frame. `name` points into a GraphDef held by graphs_,
+// which never shrinks, so it outlives the entity that produced it.
+struct Engine::PendingEvent {
+  uint32_t tick = 0;
+  float sub_tick = 0.0f;
+  uint32_t entity_id = 0;
+  protocol::EventKind kind = protocol::EventKind::kMarker;
+  const std::string* name = nullptr;
+};
+
 struct Engine::Subscriber {
   uint64_t session_id = 0;
   std::shared_ptr<Outbox> outbox;
   Encoding encoding = Encoding::kCompact;
+  protocol::Transport transport = protocol::Transport::kTcp;
   int rate_divisor = 1;
   bool all = true;
-  std::vector<uint32_t> ids;  // sorted, when !all
+  std::vector<uint32_t> ids;  // sorted, when !all (capacity: max_entities)
   struct Track {
     uint32_t id = 0;
     bool on = false;
     protocol::BaselineTracker tracker;
   };
-  std::vector<Track> tracks;  // aligned with entities_
+  std::vector<Track> tracks;  // aligned with entities_ (capacity: max_entities)
   uint64_t dropped_seen = 0;
+  std::vector<PendingEvent> events;  // kEventQueuePerSubscriber slots
+  size_t num_events = 0;
 };
 
 const CatalogEntity* Catalog::FindEntity(uint32_t id) const {
@@ -120,6 +155,8 @@ bool ToGraphValue(const graph::ParamSignature& param, const protocol::ParamValue
     case ValueType::kTrigger:
       *error = "'" + param.name + "' is a trigger: fire it instead of setting it";
       return false;
+    default:
+      break;  // types added later (vec3, issue 5) are mapped by their owners
   }
   *error = "value does not fit parameter '" + param.name + "' of type " +
            std::string(graph::ToString(param.type));
@@ -133,9 +170,19 @@ Engine::Engine(Clock& clock, EngineOptions options, LogRing* log)
       period_ns_(1'000'000'000 / std::clamp(options.tick_rate_hz, 1, 1000)),
       pool_(options.workers),
       ack_scratch_(4096) {
+  options_.limits.max_entities =
+      std::clamp(options_.limits.max_entities, 1, static_cast<int>(protocol::kMaxEntities));
   pending_.reserve(1024);
   applying_.reserve(1024);
-  PublishCatalog();
+  // Tick-side capacities: structural changes then only move pointers.
+  const size_t max_entities = static_cast<size_t>(options_.limits.max_entities);
+  entities_.reserve(max_entities);
+  subscribers_.reserve(static_cast<size_t>(std::max(1, options_.limits.max_clients)) + 16);
+  retired_.reserve(2 * max_entities + 1024);
+  shadow_list_.reserve(max_entities);
+  event_name_.reserve(protocol::kMaxNameBytes);
+  std::lock_guard<std::mutex> lock(control_mutex_);
+  PublishCatalogLocked({});
 }
 
 Engine::~Engine() = default;
@@ -149,17 +196,19 @@ void Engine::Log(const char* format, ...) {
 }
 
 bool Engine::AddRig(const RigConfig& config, std::string* error) {
+  std::lock_guard<std::mutex> lock(control_mutex_);
   for (const auto& r : rigs_) {
     if (r->name == config.name) return true;
   }
   std::shared_ptr<const LoadedRig> rig = LoadRigAsset(config.name, config.path, error);
   if (rig == nullptr) return false;
   rigs_.push_back(std::move(rig));
-  PublishCatalog();
+  PublishCatalogLocked(catalog()->entities);
   return true;
 }
 
 bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* problems) {
+  std::lock_guard<std::mutex> lock(control_mutex_);
   for (const GraphEntry& g : graphs_) {
     if (g.name == config.name) return true;
   }
@@ -201,38 +250,73 @@ bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* probl
     return false;
   }
   graphs_.push_back({config.name, config.rig, std::move(result.graph)});
-  PublishCatalog();
+  PublishCatalogLocked(catalog()->entities);
   return true;
 }
 
 uint32_t Engine::FindEntityByName(std::string_view name) const {
-  for (const auto& e : entities_) {
-    if (e->name == name) return e->id;
+  const std::shared_ptr<const Catalog> c = catalog();
+  for (const CatalogEntity& e : c->entities) {
+    if (e.name == name) return e.id;
   }
   return 0;
 }
 
 uint32_t Engine::CreateEntity(const EntityConfig& config, uint32_t id, std::string* error) {
-  if (FindEntityByName(config.id) != 0) {
-    *error = "entity '" + config.id + "' already exists";
-    return 0;
+  CreateOptions options;
+  options.id = id;
+  CreateResult r = Create(config, options);
+  if (r.id == 0) *error = std::move(r.error);
+  return r.id;
+}
+
+CreateResult Engine::Create(const EntityConfig& config, const CreateOptions& options) {
+  CollectRetired();
+  CreateResult result;
+  auto refuse = [&](protocol::ErrorCode code, std::string text) {
+    result.code = code;
+    result.error = std::move(text);
+    return result;
+  };
+  std::lock_guard<std::mutex> lock(control_mutex_);
+  const std::shared_ptr<const Catalog> current = catalog();
+  if (config.id.empty() || config.id.size() > protocol::kMaxNameBytes) {
+    return refuse(protocol::ErrorCode::kBadValue, "entity name must be 1 to 64 bytes");
+  }
+  for (const CatalogEntity& e : current->entities) {
+    if (e.name == config.id) {
+      return refuse(protocol::ErrorCode::kDuplicateName, "entity '" + config.id + "' already exists");
+    }
+  }
+  if (current->entities.size() >= static_cast<size_t>(options_.limits.max_entities)) {
+    return refuse(protocol::ErrorCode::kLimitExceeded,
+                  "entity limit reached (" + std::to_string(options_.limits.max_entities) + ")");
   }
   const GraphEntry* graph = nullptr;
   for (const GraphEntry& g : graphs_) {
     if (g.name == config.graph) graph = &g;
   }
   if (graph == nullptr) {
-    *error = "entity '" + config.id + "': unknown graph '" + config.graph + "'";
-    return 0;
+    return refuse(protocol::ErrorCode::kUnknownGraph,
+                  "entity '" + config.id + "': unknown graph '" + config.graph + "'");
   }
-  if (id == 0) id = next_id_;
-  for (const auto& e : entities_) {
-    if (e->id == id) {
-      *error = "entity id " + std::to_string(id) + " already in use";
-      return 0;
+  if (!options.rig.empty()) {
+    bool known = false;
+    for (const auto& r : rigs_) known = known || r->name == options.rig;
+    if (!known) {
+      return refuse(protocol::ErrorCode::kUnknownRig, "no rig named '" + std::string(options.rig) + "'");
+    }
+    if (graph->rig != options.rig) {
+      return refuse(protocol::ErrorCode::kBadValue, "graph '" + graph->name + "' drives rig '" +
+                                                        graph->rig + "', not '" +
+                                                        std::string(options.rig) + "'");
     }
   }
-  auto e = std::make_unique<Entity>();
+  const uint32_t id = options.id == 0 ? next_id_ : options.id;
+  if (current->FindEntity(id) != nullptr) {
+    return refuse(protocol::ErrorCode::kInternal, "entity id " + std::to_string(id) + " already in use");
+  }
+  auto e = std::make_shared<Entity>();
   e->id = id;
   e->name = config.id;
   e->graph_name = config.graph;
@@ -253,8 +337,8 @@ uint32_t Engine::CreateEntity(const EntityConfig& config, uint32_t id, std::stri
   for (const EntityConfig::Param& p : config.params) {
     const int index = e->def->FindParam(p.name);
     if (index < 0) {
-      *error = "entity '" + config.id + "': unknown parameter '" + p.name + "'";
-      return 0;
+      return refuse(protocol::ErrorCode::kUnknownParameter,
+                    "entity '" + config.id + "': unknown parameter '" + p.name + "'");
     }
     const graph::ParamSignature& sig = e->def->params[static_cast<size_t>(index)].signature;
     protocol::ParamValue wire;
@@ -282,10 +366,18 @@ uint32_t Engine::CreateEntity(const EntityConfig& config, uint32_t id, std::stri
     graph::Value value;
     std::string why;
     if (!ToGraphValue(sig, wire, &value, &why)) {
-      *error = "entity '" + config.id + "': " + why;
-      return 0;
+      return refuse(protocol::ErrorCode::kBadValue, "entity '" + config.id + "': " + why);
     }
     e->instance->SetParam(index, value);
+  }
+  if (!options.graph_state.empty()) {
+    // Untrusted bytes (the state directory): Restore leaves the instance unchanged on refusal.
+    std::string why;
+    if (e->instance->Restore(options.graph_state, &why)) {
+      result.graph_state_restored = true;
+    } else {
+      result.warning = "graph state refused (" + why + "): started fresh";
+    }
   }
   e->wander = config.wander;
   e->seed = config.seed;
@@ -304,35 +396,64 @@ uint32_t Engine::CreateEntity(const EntityConfig& config, uint32_t id, std::stri
   e->scratch.resize(static_cast<size_t>(codec.num_joints()));
   e->morphs = e->rig->rig->skeleton.rest_morph_weights;
   e->history = std::make_shared<WorldHistory>(codec.num_joints(), options_.limits.history_ticks);
+  auto shadow = std::make_shared<Shadow>();
+  shadow->id = id;
+  shadow->name = e->name;
+  shadow->graph_name = e->graph_name;
+  shadow->rig_name = e->rig->name;
+  shadow->placement = e->placement;
+  shadow->seed = e->seed;
+  shadow->wander = e->wander;
+  shadow->instance = std::make_unique<graph::GraphInstance>(*e->instance);
+  e->shadow = std::move(shadow);
   next_id_ = std::max(next_id_, id + 1);
-  const auto at = std::lower_bound(entities_.begin(), entities_.end(), id,
-                                   [](const std::unique_ptr<Entity>& x, uint32_t v) { return x->id < v; });
-  entities_.insert(at, std::move(e));
-  // Upper bound of one subscriber's frame: raw blocks (the compact fallback) for every entity.
-  size_t bound = 64;
-  for (const auto& x : entities_) {
-    bound += 2 * (32 + 48 * static_cast<size_t>(x->rig->codec.num_joints() + 1) +
-                  4 * static_cast<size_t>(x->rig->codec.num_morph_weights));
+  next_id_published_.store(next_id_, std::memory_order_relaxed);
+
+  std::vector<CatalogEntity> entities = current->entities;
+  CatalogEntity ce;
+  ce.id = e->id;
+  ce.name = e->name;
+  ce.rig = e->rig->name;
+  ce.graph = e->graph_name;
+  ce.placement = e->placement;
+  ce.def = e->def;
+  ce.rig_asset = e->rig;
+  ce.history = e->history;
+  ce.placement_matrix = e->placement_matrix;
+  const auto at = std::lower_bound(entities.begin(), entities.end(), id,
+                                   [](const CatalogEntity& x, uint32_t v) { return x.id < v; });
+  entities.insert(at, std::move(ce));
+  PublishCatalogLocked(std::move(entities));
+  // Same queue as the session's later commands for this id: they apply after the entity.
+  Command c;
+  c.kind = Command::Kind::kAddEntity;
+  c.entity_id = id;
+  c.prepared = std::move(e);
+  {
+    std::lock_guard<std::mutex> queue(command_mutex_);
+    pending_.push_back(std::move(c));
   }
-  bound += 16 * (entities_.size() / protocol::kMaxBlocksPerFrame + 1);
-  frame_bytes_bound_ = bound;
-  counters_.entities.store(static_cast<int64_t>(entities_.size()));
-  for (auto& sub : subscribers_) SyncSubscriberTrackers(*sub);
-  PublishCatalog();
-  return id;
+  result.id = id;
+  return result;
 }
 
 bool Engine::DestroyEntity(uint32_t id) {
-  for (auto it = entities_.begin(); it != entities_.end(); ++it) {
-    if ((*it)->id == id) {
-      entities_.erase(it);
-      counters_.entities.store(static_cast<int64_t>(entities_.size()));
-      for (auto& sub : subscribers_) SyncSubscriberTrackers(*sub);
-      PublishCatalog();
-      return true;
-    }
+  CollectRetired();
+  std::lock_guard<std::mutex> lock(control_mutex_);
+  const std::shared_ptr<const Catalog> current = catalog();
+  if (current->FindEntity(id) == nullptr) return false;
+  std::vector<CatalogEntity> entities;
+  entities.reserve(current->entities.size());
+  for (const CatalogEntity& e : current->entities) {
+    if (e.id != id) entities.push_back(e);
   }
-  return false;
+  PublishCatalogLocked(std::move(entities));
+  Command c;
+  c.kind = Command::Kind::kRemoveEntity;
+  c.entity_id = id;
+  std::lock_guard<std::mutex> queue(command_mutex_);
+  pending_.push_back(std::move(c));
+  return true;
 }
 
 bool Engine::Reconfigure(const DaemonConfig& config) {
@@ -354,10 +475,10 @@ bool Engine::Reconfigure(const DaemonConfig& config) {
   std::vector<EntityConfig> wanted = config.entities;
   if (!config.entities_declared) wanted.push_back(DemoEntity());
   std::vector<uint32_t> gone;
-  for (const auto& e : entities_) {
+  for (const CatalogEntity& e : catalog()->entities) {
     bool keep = false;
-    for (const EntityConfig& w : wanted) keep = keep || w.id == e->name;
-    if (!keep) gone.push_back(e->id);
+    for (const EntityConfig& w : wanted) keep = keep || w.id == e.name;
+    if (!keep) gone.push_back(e.id);
   }
   for (uint32_t id : gone) {
     DestroyEntity(id);
@@ -377,21 +498,11 @@ bool Engine::Reconfigure(const DaemonConfig& config) {
   return ok;
 }
 
-void Engine::PublishCatalog() {
+void Engine::PublishCatalogLocked(std::vector<CatalogEntity> entities) {
   auto c = std::make_shared<Catalog>();
   c->rigs = rigs_;
   c->graphs = graphs_;
-  for (const auto& e : entities_) {
-    CatalogEntity& ce = c->entities.emplace_back();
-    ce.id = e->id;
-    ce.name = e->name;
-    ce.rig = e->rig->name;
-    ce.graph = e->graph_name;
-    ce.placement = e->placement;
-    ce.def = e->def;
-    ce.rig_asset = e->rig;
-    ce.history = e->history;
-  }
+  c->entities = std::move(entities);
   std::lock_guard<std::mutex> lock(catalog_mutex_);
   catalog_ = std::move(c);
 }
@@ -401,9 +512,47 @@ std::shared_ptr<const Catalog> Engine::catalog() const {
   return catalog_;
 }
 
+std::shared_ptr<Engine::Subscriber> Engine::PrepareSubscriber(Command& c) {
+  auto sub = std::make_shared<Subscriber>();
+  const size_t max_entities = static_cast<size_t>(options_.limits.max_entities);
+  sub->session_id = c.session_id;
+  sub->outbox = c.outbox;
+  sub->encoding = c.encoding;
+  sub->transport = c.transport;
+  sub->rate_divisor = std::max(1, c.rate_divisor);
+  sub->all = c.entity_ids.empty();
+  sub->ids = std::move(c.entity_ids);
+  std::sort(sub->ids.begin(), sub->ids.end());
+  sub->ids.reserve(std::max(max_entities, sub->ids.size()));
+  sub->tracks.reserve(max_entities);
+  sub->events.resize(kEventQueuePerSubscriber);
+  if (sub->outbox) sub->dropped_seen = sub->outbox->dropped();
+  return sub;
+}
+
 void Engine::Push(Command command) {
+  CollectRetired();
+  if (command.kind == Command::Kind::kSubscribe) command.prepared = PrepareSubscriber(command);
   std::lock_guard<std::mutex> lock(command_mutex_);
   pending_.push_back(std::move(command));
+}
+
+void Engine::Retire(std::shared_ptr<void> object) {
+  std::lock_guard<std::mutex> lock(retired_mutex_);
+  if (retired_.size() < retired_.capacity()) retired_.push_back(std::move(object));
+  // else the reference drops here (a free on the tick thread; only after thousands of
+  // structural changes with no control activity in between).
+}
+
+void Engine::CollectRetired() {
+  std::vector<std::shared_ptr<void>> dead;
+  {
+    std::lock_guard<std::mutex> lock(retired_mutex_);
+    if (retired_.empty()) return;
+    dead.reserve(retired_.size());
+    for (auto& p : retired_) dead.push_back(std::move(p));
+    retired_.clear();  // keeps its capacity
+  }
 }
 
 int64_t Engine::TickStartNs(int64_t tick) const {
@@ -411,16 +560,62 @@ int64_t Engine::TickStartNs(int64_t tick) const {
 }
 
 void Engine::SyncSubscriberTrackers(Subscriber& sub) {
-  std::vector<Subscriber::Track> tracks(entities_.size());
+  // In place: tracks stay aligned with entities_ (insert/erase keep them so); only `on` and
+  // trackers of new ids change. Capacity was reserved when the subscriber was prepared.
+  if (sub.tracks.size() != entities_.size()) sub.tracks.resize(entities_.size());
   for (size_t i = 0; i < entities_.size(); ++i) {
+    Subscriber::Track& t = sub.tracks[i];
     const uint32_t id = entities_[i]->id;
-    tracks[i].id = id;
-    tracks[i].on = sub.all || std::binary_search(sub.ids.begin(), sub.ids.end(), id);
-    for (const Subscriber::Track& old : sub.tracks) {
-      if (old.id == id) tracks[i].tracker = old.tracker;
-    }
+    if (t.id != id) t = Subscriber::Track{id, false, protocol::BaselineTracker{}};
+    t.on = sub.all || std::binary_search(sub.ids.begin(), sub.ids.end(), id);
   }
-  sub.tracks = std::move(tracks);
+}
+
+Engine::Entity* Engine::FindLive(uint32_t id) {
+  const auto it = std::lower_bound(entities_.begin(), entities_.end(), id,
+                                   [](const std::shared_ptr<Entity>& x, uint32_t v) { return x->id < v; });
+  return it == entities_.end() || (*it)->id != id ? nullptr : it->get();
+}
+
+graph::GraphInstance* Engine::mutable_instance(uint32_t id) {
+  Entity* e = FindLive(id);
+  return e == nullptr ? nullptr : e->instance.get();
+}
+
+void Engine::AddEntityNow(std::shared_ptr<Entity> e) {
+  const uint32_t id = e->id;
+  if (FindLive(id) != nullptr || entities_.size() == entities_.capacity()) {
+    Retire(std::move(e));  // cannot happen through Create (ids unique, limit checked)
+    return;
+  }
+  const auto at = std::lower_bound(entities_.begin(), entities_.end(), id,
+                                   [](const std::shared_ptr<Entity>& x, uint32_t v) { return x->id < v; });
+  const size_t index = static_cast<size_t>(at - entities_.begin());
+  entities_.insert(at, std::move(e));
+  for (auto& sub : subscribers_) {
+    Subscriber::Track t;
+    t.id = id;
+    // Ids are never reused, so an explicit id list cannot name an entity created after it.
+    t.on = sub->all || std::binary_search(sub->ids.begin(), sub->ids.end(), id);
+    sub->tracks.insert(sub->tracks.begin() + static_cast<long>(index), t);
+  }
+}
+
+void Engine::RemoveEntityNow(uint32_t id) {
+  const auto it = std::lower_bound(entities_.begin(), entities_.end(), id,
+                                   [](const std::shared_ptr<Entity>& x, uint32_t v) { return x->id < v; });
+  if (it == entities_.end() || (*it)->id != id) return;
+  const size_t index = static_cast<size_t>(it - entities_.begin());
+  Retire(std::move(*it));
+  entities_.erase(it);
+  for (auto& sub : subscribers_) {
+    sub->tracks.erase(sub->tracks.begin() + static_cast<long>(index));
+    size_t kept = 0;
+    for (size_t k = 0; k < sub->num_events; ++k) {
+      if (sub->events[k].entity_id != id) sub->events[kept++] = sub->events[k];
+    }
+    sub->num_events = kept;
+  }
 }
 
 void Engine::ApplyCommands() {
@@ -428,44 +623,98 @@ void Engine::ApplyCommands() {
     std::lock_guard<std::mutex> lock(command_mutex_);
     applying_.swap(pending_);
   }
+  bool entities_changed = false;
   for (Command& c : applying_) {
     counters_.commands.fetch_add(1, std::memory_order_relaxed);
     Entity* entity = nullptr;
-    if (c.kind == Command::Kind::kSetParam || c.kind == Command::Kind::kFire) {
-      const auto it = std::lower_bound(entities_.begin(), entities_.end(), c.entity_id,
-                                       [](const std::unique_ptr<Entity>& x, uint32_t v) { return x->id < v; });
-      if (it == entities_.end() || (*it)->id != c.entity_id) continue;  // destroyed meanwhile
-      entity = it->get();
-      if (c.param < 0 || c.param >= static_cast<int>(entity->def->params.size())) continue;
+    switch (c.kind) {
+      case Command::Kind::kSetParam:
+      case Command::Kind::kFire:
+      case Command::Kind::kSetJointOverride:
+      case Command::Kind::kClearJointOverride:
+      case Command::Kind::kSetTarget:
+      case Command::Kind::kClearTarget:
+        entity = FindLive(c.entity_id);
+        if (entity == nullptr) continue;  // destroyed meanwhile
+        break;
+      default: break;
     }
     switch (c.kind) {
       case Command::Kind::kSetParam:
+        if (c.param < 0 || c.param >= static_cast<int>(entity->def->params.size())) break;
         if (entity->wander && c.param == entity->speed_param) {
           entity->wander = false;  // a controller takes over: stop the demo wander
           Log("posecastd: info wander_stopped id=%u reason=controller_set", entity->id);
         }
         entity->instance->SetParam(c.param, c.value);
+        if (input_observer_) input_observer_(tick_, c);
         break;
       case Command::Kind::kFire:
+        if (c.param < 0 || c.param >= static_cast<int>(entity->def->params.size())) break;
         entity->instance->Fire(c.param);
+        if (input_observer_) input_observer_(tick_, c);
+        break;
+      case Command::Kind::kSetJointOverride: {
+        graph::JointOverride o;
+        o.rotation = c.rotation;
+        o.translation = c.translation;
+        o.has_translation = c.has_translation;
+        o.model_space = c.model_space;
+        o.weight = c.weight;
+        entity->instance->SetJointOverride(c.param, o);
+        if (input_observer_) input_observer_(tick_, c);
+        break;
+      }
+      case Command::Kind::kClearJointOverride:
+        if (c.param < 0) {
+          entity->instance->ClearJointOverrides();
+        } else {
+          entity->instance->ClearJointOverride(c.param);
+        }
+        if (input_observer_) input_observer_(tick_, c);
+        break;
+      case Command::Kind::kSetTarget:
+      case Command::Kind::kClearTarget:
+        ApplyTargetCommand(*entity, c);
+        if (input_observer_) input_observer_(tick_, c);
+        break;
+      case Command::Kind::kAddEntity:
+        AddEntityNow(std::static_pointer_cast<Entity>(std::move(c.prepared)));
+        entities_changed = true;
+        break;
+      case Command::Kind::kRemoveEntity:
+        RemoveEntityNow(c.entity_id);
+        entities_changed = true;
         break;
       case Command::Kind::kSubscribe: {
+        auto prepared = std::static_pointer_cast<Subscriber>(std::move(c.prepared));
+        if (prepared == nullptr) break;
         Subscriber* sub = nullptr;
         for (auto& s : subscribers_) {
           if (s->session_id == c.session_id) sub = s.get();
         }
         if (sub == nullptr) {
-          subscribers_.push_back(std::make_unique<Subscriber>());
-          sub = subscribers_.back().get();
-          sub->session_id = c.session_id;
-          sub->outbox = c.outbox;
+          if (subscribers_.size() == subscribers_.capacity()) {
+            Retire(std::move(prepared));  // over the client limit: sessions are refused before
+            break;
+          }
+          SyncSubscriberTrackers(*prepared);
+          subscribers_.push_back(std::move(prepared));
+          break;
         }
-        sub->encoding = c.encoding;
-        sub->rate_divisor = std::max(1, c.rate_divisor);
-        sub->all = c.entity_ids.empty();
-        sub->ids = c.entity_ids;
-        std::sort(sub->ids.begin(), sub->ids.end());
+        sub->encoding = prepared->encoding;
+        sub->rate_divisor = prepared->rate_divisor;
+        sub->all = prepared->all;
+        std::swap(sub->ids, prepared->ids);
+        if (prepared->outbox != sub->outbox || prepared->transport != sub->transport) {
+          // Another stream (e.g. TCP -> UDP): its receiver holds none of our baselines.
+          std::swap(sub->outbox, prepared->outbox);
+          sub->transport = prepared->transport;
+          sub->dropped_seen = sub->outbox ? sub->outbox->dropped() : 0;
+          for (auto& t : sub->tracks) t.tracker = protocol::BaselineTracker{};
+        }
         SyncSubscriberTrackers(*sub);
+        Retire(std::move(prepared));
         break;
       }
       case Command::Kind::kUnsubscribe:
@@ -477,11 +726,12 @@ void Engine::ApplyCommands() {
             if (s.all) {
               s.all = false;
               s.ids.clear();
-              for (const auto& e : entities_) s.ids.push_back(e->id);
+              for (const auto& e : entities_) s.ids.push_back(e->id);  // within reserved capacity
             }
             for (uint32_t id : c.entity_ids) s.ids.erase(std::remove(s.ids.begin(), s.ids.end(), id), s.ids.end());
             SyncSubscriberTrackers(s);
           } else {
+            Retire(std::move(*it));
             subscribers_.erase(it);
           }
           break;
@@ -490,6 +740,18 @@ void Engine::ApplyCommands() {
     }
   }
   applying_.clear();
+  if (entities_changed) {
+    // Upper bound of one subscriber's slot: raw blocks (the compact fallback) for every entity,
+    // plus the Events message of a full event queue.
+    size_t bound = 64;
+    for (const auto& x : entities_) {
+      bound += 2 * (32 + 48 * static_cast<size_t>(x->rig->codec.num_joints() + 1) +
+                    4 * static_cast<size_t>(x->rig->codec.num_morph_weights));
+    }
+    bound += 16 * (entities_.size() / protocol::kMaxBlocksPerFrame + 1);
+    frame_bytes_bound_ = bound + kEventsBound;
+    counters_.entities.store(static_cast<int64_t>(entities_.size()));
+  }
   int64_t subs = 0;
   for (const auto& s : subscribers_) {
     for (const auto& t : s->tracks) subs += t.on ? 1 : 0;
@@ -525,10 +787,26 @@ void Engine::Wander(Entity& e, int64_t tick) {
     const float to = target(s);
     const float ramp = std::min(1.0f, static_cast<float>(tick % segment) / static_cast<float>(rate));
     const float smooth = ramp * ramp * (3.0f - 2.0f * ramp);
-    e.instance->SetFloat(e.speed_param, from + (to - from) * smooth);
+    const float speed = from + (to - from) * smooth;
+    e.instance->SetFloat(e.speed_param, speed);
+    if (input_observer_) {
+      Command c;  // on the stack, no allocation: the observer sees what the wander applied
+      c.kind = Command::Kind::kSetParam;
+      c.entity_id = e.id;
+      c.param = e.speed_param;
+      c.value.x = speed;
+      input_observer_(tick_, c);
+    }
   }
   if (e.wave_param >= 0 && (tick + static_cast<int64_t>(e.seed % 1000)) % (7 * rate) == 0) {
     e.instance->Fire(e.wave_param);
+    if (input_observer_) {
+      Command c;
+      c.kind = Command::Kind::kFire;
+      c.entity_id = e.id;
+      c.param = e.wave_param;
+      input_observer_(tick_, c);
+    }
   }
 }
 
@@ -573,7 +851,7 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
     if (n < ack_scratch_.size()) break;
   }
   if (tick % static_cast<uint32_t>(sub.rate_divisor) != 0) return;
-  bool any = false;
+  bool any = sub.num_events > 0;
   for (const auto& t : sub.tracks) any = any || t.on;
   if (!any) return;
   Outbox::Slot* slot = sub.outbox->Acquire(frame_bytes_bound_);
@@ -636,6 +914,9 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
     counters_.encode_errors.fetch_add(1, std::memory_order_relaxed);
   }
   if (frame) close();
+  // Events ride in the same slot, after the frame: the stream stays one message sequence, and
+  // a slow client loses old events with old frames (bounded, never waited on).
+  if (sub.num_events > 0) pos += WriteEvents(sub, out.subspan(pos));
   if (pos == 0) {
     sub.outbox->Abandon(slot);
     return;
@@ -646,6 +927,59 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
       .fetch_add(pos, std::memory_order_relaxed);
 }
 
+size_t Engine::WriteEvents(Subscriber& sub, std::span<uint8_t> out) {
+  const size_t n = sub.num_events;
+  sub.num_events = 0;
+  if (out.size() < protocol::kMessageHeaderBytes) return 0;
+  protocol::ByteWriter w(out.subspan(protocol::kMessageHeaderBytes));
+  size_t count = n;
+  bool ok = w.Count(count, protocol::kMaxEvents, 15);
+  for (size_t k = 0; ok && k < n; ++k) {
+    PendingEvent& ev = sub.events[k];
+    uint8_t kind = static_cast<uint8_t>(ev.kind);
+    // [0, 1) on the wire; names are bounded by the protocol's name length.
+    float sub_tick = ev.sub_tick >= 0.0f ? ev.sub_tick : 0.0f;
+    if (!(sub_tick < 1.0f)) sub_tick = std::nextafter(1.0f, 0.0f);
+    event_name_.assign(*ev.name, 0, protocol::kMaxNameBytes);  // capacity reserved: no allocation
+    ok = w.Uint<uint32_t>(ev.tick, 0, 0xFFFFFFFFu) && w.Float(sub_tick) &&
+         w.Uint<uint32_t>(ev.entity_id, 0, 0xFFFFFFFFu) && w.Uint<uint8_t>(kind, 0, 3) &&
+         w.String(event_name_, protocol::kMaxNameBytes);
+  }
+  if (!ok) {
+    counters_.encode_errors.fetch_add(1, std::memory_order_relaxed);
+    return 0;
+  }
+  counters_.events_sent.fetch_add(n, std::memory_order_relaxed);
+  return protocol::WriteMessageHeader(protocol::MessageType::kEvents, w.size(), out);
+}
+
+void Engine::QueueEvents() {
+  if (subscribers_.empty()) return;
+  const uint32_t tick = static_cast<uint32_t>(tick_);
+  for (size_t i = 0; i < entities_.size(); ++i) {
+    const Entity& e = *entities_[i];
+    const graph::GraphInstance& inst = *e.instance;
+    // Instance ticks differ from engine ticks after a restore: map by distance from "now".
+    const int64_t offset = tick_ - inst.tick();
+    auto queue = [&](uint32_t at, float sub_tick, protocol::EventKind kind, const std::string* name) {
+      if (name == nullptr) return;
+      for (auto& sub : subscribers_) {
+        if (!sub->tracks[i].on) continue;
+        if (sub->num_events == sub->events.size()) {
+          counters_.events_dropped.fetch_add(1, std::memory_order_relaxed);
+          continue;
+        }
+        sub->events[sub->num_events++] = PendingEvent{at, sub_tick, e.id, kind, name};
+      }
+    };
+    for (const graph::GraphEvent& ev : inst.events()) {
+      queue(static_cast<uint32_t>(ev.tick + offset), ev.sub_tick, protocol::EventKind::kMarker, ev.name);
+    }
+    for (const std::string* name : inst.finished()) queue(tick, 0.0f, protocol::EventKind::kStateExit, name);
+    for (const std::string* name : inst.started()) queue(tick, 0.0f, protocol::EventKind::kStateEnter, name);
+  }
+}
+
 void Engine::RunTick(int64_t tick, int advance) {
   tick_ = tick;
   advance_ = std::max(1, advance);
@@ -653,7 +987,10 @@ void Engine::RunTick(int64_t tick, int advance) {
   for (auto& e : entities_) {
     if (e->wander) Wander(*e, tick);
   }
+  if (input_hook_) input_hook_(tick, advance_);
   pool_.Run(static_cast<int>(entities_.size()), &Engine::EvaluateOne, this);
+  if (evaluated_hook_) evaluated_hook_(tick, advance_);
+  QueueEvents();
   for (auto& sub : subscribers_) Encode(*sub, static_cast<uint32_t>(tick));
   current_tick_.store(static_cast<uint32_t>(tick), std::memory_order_release);
   counters_.ticks.fetch_add(1, std::memory_order_relaxed);
@@ -680,59 +1017,126 @@ void Engine::Run(const std::atomic<bool>& stop, int64_t duration_ns) {
     advance = scheduler.Finish(finished);
     overruns_.store(scheduler.overruns(), std::memory_order_relaxed);
     skipped_.store(scheduler.skipped_ticks(), std::memory_order_relaxed);
-    if (snapshot_sink_ && snapshot_interval_ns_ > 0 && finished >= next_snapshot_ns_) {
+    if (snapshot_ready_ && snapshot_interval_ns_ > 0 && finished >= next_snapshot_ns_) {
       next_snapshot_ns_ = finished + snapshot_interval_ns_;
-      snapshot_sink_(Snapshot());
+      if (CaptureShadows()) snapshot_ready_();
     }
   }
 }
 
-EngineSnapshot Engine::Snapshot() const {
+namespace {
+EngineSnapshot::Entity SnapshotEntity(uint32_t id, const std::string& name, const std::string& graph,
+                                      const std::string& rig, const protocol::Placement& placement,
+                                      bool wander, uint64_t seed, const graph::GraphInstance& inst) {
+  EngineSnapshot::Entity out;
+  out.id = id;
+  out.rig = rig;
+  EntityConfig& c = out.config;
+  c.id = name;
+  c.graph = graph;
+  std::copy(placement.translation, placement.translation + 3, c.position);
+  std::copy(placement.rotation, placement.rotation + 4, c.rotation);
+  c.scale = placement.scale;
+  c.wander = wander;
+  c.seed = seed;
+  const graph::GraphDef& def = inst.graph();
+  for (size_t p = 0; p < def.params.size(); ++p) {
+    const graph::ParamSignature& sig = def.params[p].signature;
+    const graph::Value& v = inst.param_value(static_cast<int>(p));
+    EntityConfig::Param param;
+    param.name = sig.name;
+    switch (sig.type) {
+      case graph::ValueType::kFloat: param.number = v.x; break;
+      case graph::ValueType::kInt: param.number = v.i; break;
+      case graph::ValueType::kBool:
+        param.kind = EntityConfig::Param::Kind::kBool;
+        param.boolean = v.i != 0;
+        break;
+      case graph::ValueType::kEnum:
+        param.kind = EntityConfig::Param::Kind::kString;
+        if (v.i >= 0 && v.i < static_cast<int>(sig.enum_values.size())) {
+          param.text = sig.enum_values[static_cast<size_t>(v.i)];
+        }
+        break;
+      case graph::ValueType::kVec2:
+        param.kind = EntityConfig::Param::Kind::kVec2;
+        param.vec[0] = v.x;
+        param.vec[1] = v.y;
+        break;
+      default: continue;  // triggers (and types the state file cannot hold) are not kept
+    }
+    c.params.push_back(std::move(param));
+  }
+  // The graph state restores everything the parameters say and more (machine stacks, phases).
+  out.graph_state = inst.Snapshot();
+  return out;
+}
+}  // namespace
+
+bool Engine::CaptureShadows() {
+  std::unique_lock<std::mutex> lock(shadow_mutex_, std::try_to_lock);
+  // The writer is reading, or has not collected the previous capture: skip this interval
+  // rather than wait (and rather than drop shadow references here, which could free).
+  if (!lock.owns_lock() || shadow_ready_) {
+    counters_.snapshots_skipped.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  shadow_list_.clear();  // already empty: CollectSnapshot clears it
+  for (const auto& e : entities_) {
+    Shadow& shadow = *e->shadow;
+    *shadow.instance = *e->instance;  // same graph, same buffer sizes: copies, no allocation
+    shadow.wander = e->wander;
+    shadow_list_.push_back(e->shadow);
+  }
+  shadow_tick_ = tick_;
+  shadow_next_id_ = next_id_published_.load(std::memory_order_relaxed);
+  shadow_ready_ = true;
+  return true;
+}
+
+std::optional<EngineSnapshot> Engine::CollectSnapshot() {
+  std::lock_guard<std::mutex> lock(shadow_mutex_);
+  if (!shadow_ready_) return std::nullopt;
   EngineSnapshot snap;
-  snap.next_id = next_id_;
+  snap.next_id = shadow_next_id_;
+  snap.tick = shadow_tick_;
+  for (const auto& s : shadow_list_) {
+    snap.entities.push_back(SnapshotEntity(s->id, s->name, s->graph_name, s->rig_name,
+                                           s->placement, s->wander, s->seed, *s->instance));
+  }
+  shadow_list_.clear();
+  shadow_ready_ = false;
+  return snap;
+}
+
+EngineSnapshot Engine::Snapshot() {
+  ApplyCommands();  // no tick runs: apply what the control side queued (e.g. late creations)
+  EngineSnapshot snap;
+  snap.next_id = next_id_published_.load(std::memory_order_relaxed);
   snap.tick = tick_;
   for (const auto& e : entities_) {
-    EngineSnapshot::Entity out;
-    out.id = e->id;
-    out.rig = e->rig->name;
-    EntityConfig& c = out.config;
-    c.id = e->name;
-    c.graph = e->graph_name;
-    std::copy(e->placement.translation, e->placement.translation + 3, c.position);
-    std::copy(e->placement.rotation, e->placement.rotation + 4, c.rotation);
-    c.scale = e->placement.scale;
-    c.wander = e->wander;
-    c.seed = e->seed;
-    for (size_t p = 0; p < e->def->params.size(); ++p) {
-      const graph::ParamSignature& sig = e->def->params[p].signature;
-      const graph::Value& v = e->instance->param_value(static_cast<int>(p));
-      EntityConfig::Param param;
-      param.name = sig.name;
-      switch (sig.type) {
-        case graph::ValueType::kFloat: param.number = v.x; break;
-        case graph::ValueType::kInt: param.number = v.i; break;
-        case graph::ValueType::kBool:
-          param.kind = EntityConfig::Param::Kind::kBool;
-          param.boolean = v.i != 0;
-          break;
-        case graph::ValueType::kEnum:
-          param.kind = EntityConfig::Param::Kind::kString;
-          if (v.i >= 0 && v.i < static_cast<int>(sig.enum_values.size())) {
-            param.text = sig.enum_values[static_cast<size_t>(v.i)];
-          }
-          break;
-        case graph::ValueType::kVec2:
-          param.kind = EntityConfig::Param::Kind::kVec2;
-          param.vec[0] = v.x;
-          param.vec[1] = v.y;
-          break;
-        case graph::ValueType::kTrigger: continue;
-      }
-      c.params.push_back(std::move(param));
-    }
-    snap.entities.push_back(std::move(out));
+    snap.entities.push_back(SnapshotEntity(e->id, e->name, e->graph_name, e->rig->name,
+                                           e->placement, e->wander, e->seed, *e->instance));
   }
   return snap;
+}
+
+int FindTargetSlot(const graph::GraphDef& def, std::string_view name) {
+  (void)def;
+  (void)name;  // wired once the graph declares target slots (issue 5, helper "ik")
+  return -1;
+}
+
+void Engine::ApplyTargetCommand(Entity& e, const Command& c) {
+  (void)e;
+  (void)c;  // wired once GraphInstance::SetTarget lands
+}
+
+const graph::GraphInstance* Engine::instance(uint32_t id) const {
+  for (const auto& e : entities_) {
+    if (e->id == id) return e->instance.get();
+  }
+  return nullptr;
 }
 
 std::span<const glm::mat4> Engine::palette(uint32_t id) const {

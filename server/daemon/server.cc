@@ -190,19 +190,31 @@ bool Server::Start() {
     }
     if (state) {
       for (const EngineSnapshot::Entity& e : state->entities) {
-        const uint32_t id = engine_->CreateEntity(e.config, e.id, &error);
-        if (id == 0) {
-          log_.Printf("posecastd: warn state_entity_skipped name=%s problem=\"%s\"", e.config.id.c_str(), error.c_str());
-        } else {
-          log_.Printf("posecastd: info entity_restored id=%u name=%s graph=%s", id, e.config.id.c_str(), e.config.graph.c_str());
+        CreateOptions options;
+        options.id = e.id;
+        options.graph_state = e.graph_state;
+        const CreateResult r = engine_->Create(e.config, options);
+        if (r.id == 0) {
+          log_.Printf("posecastd: warn state_entity_skipped name=%s problem=\"%s\"", e.config.id.c_str(), r.error.c_str());
+          continue;
         }
+        if (!r.warning.empty()) {
+          log_.Printf("posecastd: warn graph_state_refused id=%u name=%s problem=\"%s\"", r.id,
+                      e.config.id.c_str(), r.warning.c_str());
+        }
+        log_.Printf("posecastd: info entity_restored id=%u name=%s graph=%s graph_state=%s", r.id,
+                    e.config.id.c_str(), e.config.graph.c_str(),
+                    r.graph_state_restored ? "restored" : (e.graph_state.empty() ? "none" : "fresh"));
       }
       engine_->RestoreNextId(state->next_id);
     }
     state_writer_ = std::make_unique<StateWriter>(*config_.state_dir, &log_);
-    engine_->set_snapshot_sink(config_.state_interval_ns, [this](EngineSnapshot snap) {
-      state_writer_->Submit(std::move(snap));
-    });
+    // The tick only copies into preallocated shadows and kicks the writer thread, which builds
+    // the snapshot (strings, graph bytes) and writes it: nothing allocates on the tick thread.
+    Engine* engine = engine_.get();
+    state_writer_->SetSource([engine] { return engine->CollectSnapshot(); });
+    StateWriter* writer = state_writer_.get();
+    engine_->set_snapshot_ready(config_.state_interval_ns, [writer] { writer->Kick(); });
   }
   std::vector<EntityConfig> wanted = config_.entities;
   if (!config_.entities_declared) wanted.push_back(DemoEntity());
@@ -233,9 +245,6 @@ bool Server::Start() {
     const uint64_t one = 1;
     [[maybe_unused]] const ssize_t n = ::write(fd, &one, sizeof(one));
   });
-  engine_->set_tick_hook([this] {
-    if (reload_requested_.exchange(false)) Reload();
-  });
   signals_.add(SIGTERM);
   signals_.add(SIGINT);
   signals_.add(SIGHUP);
@@ -251,7 +260,9 @@ void Server::WaitSignal() {
     if (ec) return;
     if (signal == SIGHUP) {
       log_.Printf("posecastd: info signal name=SIGHUP action=reload");
-      reload_requested_.store(true);
+      // On the I/O thread: files, graphs and new instances are built here; the tick only
+      // applies the prepared changes (no allocation there).
+      Reload();
       WaitSignal();
       return;
     }

@@ -1,6 +1,7 @@
 #include "server/daemon/session.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "protocol/message_serialize.h"
@@ -424,39 +425,152 @@ bool Session::Handle(const MessageView& view) {
       Reply(ok);
       return true;
     }
-    case MessageType::kEntityCreate:
-    case MessageType::kEntityDestroy:
-    case MessageType::kSetJointOverride:
-    case MessageType::kSetIkTarget: {
-      // Decode first so a malformed message is still a protocol violation.
-      uint32_t request_id = 0;
-      bool ok = false;
-      if (view.type == MessageType::kEntityCreate) {
-        protocol::EntityCreate m;
-        ok = Decode(view, m);
-        request_id = m.request_id;
-      } else if (view.type == MessageType::kEntityDestroy) {
-        protocol::EntityDestroy m;
-        ok = Decode(view, m);
-        request_id = m.request_id;
-      } else if (view.type == MessageType::kSetJointOverride) {
-        protocol::SetJointOverride m;
-        ok = Decode(view, m);
-        request_id = m.request_id;
-      } else {
-        protocol::SetIkTarget m;
-        ok = Decode(view, m);
-        request_id = m.request_id;
-      }
-      if (!ok) return malformed();
+    case MessageType::kEntityCreate: {
+      protocol::EntityCreate m;
+      if (!Decode(view, m)) return malformed();
+      server_.counters().control_requests.fetch_add(1);
       if (!controller_) {
         server_.counters().refused_control.fetch_add(1);
-        ReplyError(request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
+        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot create entities");
         return true;
       }
-      ReplyError(request_id, ErrorCode::kUnexpectedMessage,
-                 std::string(protocol::ToString(view.type)) +
-                     " is not supported by this daemon yet (entities come from the config)");
+      EntityConfig config;
+      config.id = m.name;
+      config.graph = m.graph;
+      std::copy(m.placement.translation, m.placement.translation + 3, config.position);
+      std::copy(m.placement.rotation, m.placement.rotation + 4, config.rotation);
+      config.scale = m.placement.scale;
+      if (!std::isfinite(config.position[0]) || !std::isfinite(config.position[1]) ||
+          !std::isfinite(config.position[2])) {
+        ReplyError(m.request_id, ErrorCode::kBadValue, "placement translation is not finite");
+        return true;
+      }
+      CreateOptions options;
+      options.rig = m.rig;  // empty: the graph's rig
+      // Built here on the I/O thread (instance, buffers, catalog); the tick only inserts it.
+      const CreateResult r = server_.engine().Create(config, options);
+      if (r.id == 0) {
+        ReplyError(m.request_id, r.code, r.error);
+        return true;
+      }
+      server_.log().Printf("posecastd: info entity_created id=%u name=%s graph=%s session=%llu", r.id,
+                           config.id.c_str(), config.graph.c_str(), static_cast<unsigned long long>(id_));
+      protocol::EntityCreated created;
+      created.request_id = m.request_id;
+      created.entity_id = r.id;
+      Reply(created);
+      return true;
+    }
+    case MessageType::kEntityDestroy: {
+      protocol::EntityDestroy m;
+      if (!Decode(view, m)) return malformed();
+      server_.counters().control_requests.fetch_add(1);
+      if (!controller_) {
+        server_.counters().refused_control.fetch_add(1);
+        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot destroy entities");
+        return true;
+      }
+      if (!server_.engine().DestroyEntity(m.entity_id)) {
+        ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
+        return true;
+      }
+      server_.log().Printf("posecastd: info entity_destroyed id=%u session=%llu", m.entity_id,
+                           static_cast<unsigned long long>(id_));
+      protocol::Ok ok;
+      ok.request_id = m.request_id;
+      Reply(ok);
+      return true;
+    }
+    case MessageType::kSetJointOverride: {
+      protocol::SetJointOverride m;
+      if (!Decode(view, m)) return malformed();
+      server_.counters().control_requests.fetch_add(1);
+      if (!controller_) {
+        server_.counters().refused_control.fetch_add(1);
+        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
+        return true;
+      }
+      const CatalogEntity* e = catalog->FindEntity(m.entity_id);
+      if (e == nullptr) {
+        ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
+        return true;
+      }
+      // Joints by skeleton slot name (the index GraphInstance::SetJointOverride takes).
+      const std::vector<std::string>& names = e->def->rig->skeleton.names;
+      const auto it = std::find(names.begin(), names.end(), m.joint);
+      if (it == names.end()) {
+        ReplyError(m.request_id, ErrorCode::kUnknownJoint,
+                   "rig '" + e->rig + "' has no joint '" + m.joint + "'");
+        return true;
+      }
+      Command c;
+      c.session_id = id_;
+      c.entity_id = m.entity_id;
+      c.param = static_cast<int>(it - names.begin());
+      if (m.enabled) {
+        if (!std::isfinite(m.translation[0]) || !std::isfinite(m.translation[1]) ||
+            !std::isfinite(m.translation[2]) || !(m.weight >= 0.0f && m.weight <= 1.0f)) {
+          ReplyError(m.request_id, ErrorCode::kBadValue, "override translation or weight out of range");
+          return true;
+        }
+        c.kind = Command::Kind::kSetJointOverride;
+        c.rotation = glm::normalize(glm::quat(m.rotation[3], m.rotation[0], m.rotation[1], m.rotation[2]));
+        c.translation = glm::vec3(m.translation[0], m.translation[1], m.translation[2]);
+        c.has_translation = m.has_translation;
+        c.model_space = m.space == protocol::OverrideSpace::kModel;
+        c.weight = m.weight;
+      } else {
+        c.kind = Command::Kind::kClearJointOverride;
+      }
+      server_.engine().Push(std::move(c));
+      protocol::Ok ok;
+      ok.request_id = m.request_id;
+      Reply(ok);
+      return true;
+    }
+    case MessageType::kSetIkTarget: {
+      protocol::SetIkTarget m;
+      if (!Decode(view, m)) return malformed();
+      server_.counters().control_requests.fetch_add(1);
+      if (!controller_) {
+        server_.counters().refused_control.fetch_add(1);
+        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
+        return true;
+      }
+      const CatalogEntity* e = catalog->FindEntity(m.entity_id);
+      if (e == nullptr) {
+        ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
+        return true;
+      }
+      const int slot = FindTargetSlot(*e->def, m.chain);
+      if (slot < 0) {
+        ReplyError(m.request_id, ErrorCode::kUnknownJoint,
+                   "graph '" + e->graph + "' declares no IK target '" + m.chain + "'");
+        return true;
+      }
+      Command c;
+      c.session_id = id_;
+      c.entity_id = m.entity_id;
+      c.param = slot;
+      if (m.enabled) {
+        if (!std::isfinite(m.target[0]) || !std::isfinite(m.target[1]) || !std::isfinite(m.target[2]) ||
+            !(m.weight >= 0.0f && m.weight <= 1.0f)) {
+          ReplyError(m.request_id, ErrorCode::kBadValue, "IK target or weight out of range");
+          return true;
+        }
+        // World space on the wire, model space in the graph: undo the entity's placement.
+        const glm::vec4 model =
+            glm::inverse(e->placement_matrix) * glm::vec4(m.target[0], m.target[1], m.target[2], 1.0f);
+        c.kind = Command::Kind::kSetTarget;
+        c.target = glm::vec3(model);
+        c.weight = m.weight;
+      } else {
+        c.kind = Command::Kind::kClearTarget;
+      }
+      server_.engine().Push(std::move(c));
+      protocol::Ok ok;
+      ok.request_id = m.request_id;
+      Reply(ok);
       return true;
     }
     case MessageType::kSubscribe: {

@@ -34,6 +34,16 @@ bool WriteStateFile(const std::filesystem::path& dir, const EngineSnapshot& snap
     j["scale"] = e.config.scale;
     j["wander"] = e.config.wander;
     j["seed"] = e.config.seed;
+    if (!e.graph_state.empty()) {
+      static const char* kHex = "0123456789abcdef";
+      std::string hex;
+      hex.reserve(e.graph_state.size() * 2);
+      for (unsigned char b : e.graph_state) {
+        hex.push_back(kHex[b >> 4]);
+        hex.push_back(kHex[b & 15]);
+      }
+      j["graph_state"] = std::move(hex);
+    }
     Json& params = j["params"] = Json::object();
     for (const EntityConfig::Param& p : e.config.params) {
       switch (p.kind) {
@@ -119,6 +129,31 @@ std::optional<EngineSnapshot> ParseState(std::string_view text, std::string* err
     if (!(e.config.scale > 0.0f && e.config.scale <= 1e6f)) return fail(at + ".scale: out of range");
     if (j.contains("wander") && j["wander"].is_boolean()) e.config.wander = j["wander"].get<bool>();
     if (j.contains("seed") && j["seed"].is_number_unsigned()) e.config.seed = j["seed"].get<uint64_t>();
+    if (j.contains("graph_state")) {
+      // Bad hex drops the graph state only (the entity starts fresh); Restore checks the bytes.
+      const Json& g = j["graph_state"];
+      if (g.is_string() && g.get_ref<const std::string&>().size() % 2 == 0 &&
+          g.get_ref<const std::string&>().size() <= (32u << 20)) {
+        const std::string& hex = g.get_ref<const std::string&>();
+        auto nibble = [](char c) -> int {
+          if (c >= '0' && c <= '9') return c - '0';
+          if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+          if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+          return -1;
+        };
+        std::string bytes;
+        bytes.reserve(hex.size() / 2);
+        for (size_t k = 0; k + 1 < hex.size(); k += 2) {
+          const int hi = nibble(hex[k]), lo = nibble(hex[k + 1]);
+          if (hi < 0 || lo < 0) {
+            bytes.clear();
+            break;
+          }
+          bytes.push_back(static_cast<char>(hi * 16 + lo));
+        }
+        e.graph_state = std::move(bytes);
+      }
+    }
     if (j.contains("params")) {
       if (!j["params"].is_object()) return fail(at + ".params: expected an object");
       for (const auto& [name, value] : j["params"].items()) {
@@ -178,6 +213,19 @@ StateWriter::~StateWriter() {
   thread_.join();
 }
 
+void StateWriter::SetSource(std::function<std::optional<EngineSnapshot>()> source) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  source_ = std::move(source);
+}
+
+void StateWriter::Kick() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    kicked_ = true;
+  }
+  wake_.notify_one();
+}
+
 void StateWriter::Submit(EngineSnapshot snapshot) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -187,8 +235,13 @@ void StateWriter::Submit(EngineSnapshot snapshot) {
 }
 
 bool StateWriter::WriteNow(const EngineSnapshot& snapshot) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  pending_.reset();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    pending_.reset();
+    kicked_ = false;
+  }
+  std::lock_guard<std::mutex> write(write_mutex_);
+  final_written_ = true;
   std::string error;
   if (!WriteStateFile(dir_, snapshot, &error)) {
     if (log_) log_->Printf("posecastd: error state_write problem=\"%s\"", error.c_str());
@@ -200,15 +253,29 @@ bool StateWriter::WriteNow(const EngineSnapshot& snapshot) {
 void StateWriter::Loop() {
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
-    wake_.wait(lock, [&] { return stop_ || pending_.has_value(); });
+    wake_.wait(lock, [&] { return stop_ || pending_.has_value() || kicked_; });
     if (stop_) return;
-    EngineSnapshot snap = std::move(*pending_);
-    pending_.reset();
-    std::string error;
-    // Held while writing so WriteNow (shutdown) cannot interleave with an interval write.
-    if (!WriteStateFile(dir_, snap, &error) && log_) {
-      log_->Printf("posecastd: error state_write problem=\"%s\"", error.c_str());
+    std::optional<EngineSnapshot> snap;
+    if (pending_) {
+      snap = std::move(pending_);
+      pending_.reset();
     }
+    const bool kicked = kicked_;
+    kicked_ = false;
+    std::function<std::optional<EngineSnapshot>()> source = source_;
+    lock.unlock();  // Kick (tick thread) never waits for the disk
+    if (kicked && source) {
+      if (std::optional<EngineSnapshot> s = source()) snap = std::move(s);
+    }
+    if (snap) {
+      std::lock_guard<std::mutex> write(write_mutex_);
+      std::string error;
+      // After WriteNow (shutdown) an older interval capture must not overwrite the final state.
+      if (!final_written_ && !WriteStateFile(dir_, *snap, &error) && log_) {
+        log_->Printf("posecastd: error state_write problem=\"%s\"", error.c_str());
+      }
+    }
+    lock.lock();
   }
 }
 

@@ -1,11 +1,13 @@
 // The state directory: entities (ids, names, rig, graph, placement, parameter values, demo
 // wander) written as DIR/state.json (write to a temporary file, then rename, so a crash never
-// leaves half a file) at an interval and at shutdown, and read back at start. Graph-internal
-// state (machine stacks, clip phases) is not persisted: graph snapshots are a later issue.
+// leaves half a file) at an interval and at shutdown, and read back at start, with each
+// entity's graph state (GraphInstance::Snapshot bytes, hex) so machine stacks and clip phases
+// continue exactly; a graph state that does not restore is logged and the entity starts fresh.
 #pragma once
 
 #include <condition_variable>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -30,6 +32,10 @@ class StateWriter {
   StateWriter(std::filesystem::path dir, LogRing* log);
   ~StateWriter();
   void Submit(EngineSnapshot snapshot);
+  // The tick thread calls Kick() (a flag and a notify under a mutex held only for flags, never
+  // during disk writes); the writer thread then calls `source` and writes what it returns.
+  void SetSource(std::function<std::optional<EngineSnapshot>()> source);
+  void Kick();
   // Writes `snapshot` now on the calling thread (shutdown).
   bool WriteNow(const EngineSnapshot& snapshot);
 
@@ -39,7 +45,11 @@ class StateWriter {
   LogRing* log_;
   std::mutex mutex_;
   std::condition_variable wake_;
+  std::mutex write_mutex_;  // one file write at a time (interval vs shutdown)
   std::optional<EngineSnapshot> pending_;
+  std::function<std::optional<EngineSnapshot>()> source_;
+  bool kicked_ = false;
+  bool final_written_ = false;  // guarded by write_mutex_
   bool stop_ = false;
   std::thread thread_;
 };

@@ -81,12 +81,34 @@ struct Decoder {
   }
 };
 
-std::vector<uint8_t> TakeFrame(Outbox& outbox) {
+// One queued slot: its PaletteFrame message (framed) and any Events messages after it, decoded.
+std::vector<uint8_t> TakeFrame(Outbox& outbox, std::vector<protocol::Event>* events = nullptr) {
   Outbox::Slot* slot = outbox.TakeOldest();
   if (slot == nullptr) return {};
-  std::vector<uint8_t> bytes(slot->data.begin(), slot->data.begin() + static_cast<long>(slot->size));
+  const std::vector<uint8_t> bytes(slot->data.begin(), slot->data.begin() + static_cast<long>(slot->size));
   outbox.Release(slot);
-  return bytes;
+  std::vector<uint8_t> frame;
+  size_t at = 0;
+  while (at < bytes.size()) {
+    protocol::MessageView view;
+    size_t consumed = 0;
+    protocol::WireError error = protocol::WireError::kNone;
+    const auto status = protocol::ParseStreamMessage(std::span<const uint8_t>(bytes).subspan(at),
+                                                     protocol::kMaxMessageBytes, view, consumed, error);
+    EXPECT_EQ(status, protocol::ParseStatus::kComplete) << "slot holds whole messages only";
+    if (status != protocol::ParseStatus::kComplete) return {};
+    if (view.type == protocol::MessageType::kPaletteFrame && frame.empty()) {
+      frame.assign(bytes.begin() + static_cast<long>(at), bytes.begin() + static_cast<long>(at + consumed));
+    } else if (view.type == protocol::MessageType::kEvents) {
+      protocol::Events decoded;
+      EXPECT_EQ(protocol::DecodeMessage(view, decoded), protocol::WireError::kNone);
+      if (events != nullptr) events->insert(events->end(), decoded.events.begin(), decoded.events.end());
+    } else {
+      ADD_FAILURE() << "unexpected message in a frame slot: " << protocol::ToString(view.type);
+    }
+    at += consumed;
+  }
+  return frame;
 }
 
 TEST(Engine, RawFramesEqualTheEvaluatedPalette) {

@@ -383,7 +383,7 @@ TEST(DaemonIntegration, RestartWithStateDirRestoresEntitiesAndClientsReconnect) 
   DaemonProcess second({"--listen", "127.0.0.1:" + std::to_string(port), "--state-dir", state});
   ASSERT_EQ(second.Port(), port) << second.Log();
   EXPECT_EQ(second.WaitFor("entity_restored id=" + std::to_string(demo_id) + " name="),
-            "demo graph=default")
+            "demo graph=default graph_state=restored")
       << second.Log();
   uint64_t frames_after = 0;
   viewer.on_frame = [&](const client::FrameInfo&) { ++frames_after; };

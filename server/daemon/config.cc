@@ -7,6 +7,8 @@
 
 #include <toml++/toml.h>
 
+#include "server/daemon/bindings_toml.h"
+
 namespace posecast::daemon {
 
 std::string HostPort::ToString() const {
@@ -254,6 +256,10 @@ void ParseEntity(Parser& p, const toml::table& table, const std::string& place,
         }
         entity.params.push_back(std::move(param));
       }
+    } else if (key == "controller" || key == "record" || key == "bindings") {
+      ParseEntityInput(key, node, at,
+                       [&p](std::string_view where, std::string_view what) { p.Problem(where, what); },
+                       entity.input);
     } else {
       p.Problem(at, "unknown key");
     }

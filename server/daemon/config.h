@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "server/daemon/bindings.h"
+
 namespace posecast::daemon {
 
 struct HostPort {
@@ -65,6 +67,7 @@ struct EntityConfig {
     float vec[2] = {0, 0};
   };
   std::vector<Param> params;
+  EntityInputConfig input;  // controller, record, bindings (server/daemon/bindings.h)
 };
 
 struct DaemonConfig {

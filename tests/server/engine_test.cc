@@ -2,11 +2,16 @@
 // library's codecs, control commands, slow subscribers, allocation-free ticks.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <atomic>
+#include <filesystem>
 
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 #include "server/daemon/engine.h"
+#include "server/daemon/state_store.h"
 #include "tests/support/alloc_counter.h"
 
 namespace posecast::daemon {
@@ -278,6 +283,315 @@ TEST(Engine, CompactDecodesWithTheCodecARigInfoCarries) {
     f.engine->RunTick(t, 1);
     EXPECT_EQ(decoder.Decode(TakeFrame(*outbox)), t);
   }
+}
+
+}  // namespace
+}  // namespace posecast::daemon
+
+namespace posecast::daemon {
+namespace {
+
+int BlockCount(const std::vector<uint8_t>& message) {
+  protocol::MessageView view;
+  protocol::FrameView frame;
+  if (message.empty() || protocol::ReadMessage(message, view) != protocol::WireError::kNone ||
+      protocol::ReadFrame(view.payload, frame) != protocol::WireError::kNone) {
+    return -1;
+  }
+  return frame.block_count;
+}
+
+Command SpeedCommand(const Fixture& f, uint32_t id, float speed) {
+  Command set;
+  set.kind = Command::Kind::kSetParam;
+  set.entity_id = id;
+  set.param = f.engine->catalog()->entities.front().def->FindParam("speed");
+  set.value.x = speed;
+  return set;
+}
+
+TEST(Engine, CreatedEntitiesReachEveryEntitySubscribersAndDestroyRemovesThem) {
+  Fixture f;
+  auto all = std::make_shared<Outbox>(4, 64);
+  auto only_demo = std::make_shared<Outbox>(4, 64);
+  f.Subscribe(1, all, protocol::Encoding::kCompact);
+  Command explicit_ids;
+  explicit_ids.kind = Command::Kind::kSubscribe;
+  explicit_ids.session_id = 2;
+  explicit_ids.outbox = only_demo;
+  explicit_ids.entity_ids = {f.demo};
+  f.engine->Push(std::move(explicit_ids));
+  f.engine->RunTick(0, 1);
+  EXPECT_EQ(BlockCount(TakeFrame(*all)), 1);
+  EXPECT_EQ(BlockCount(TakeFrame(*only_demo)), 1);
+
+  EntityConfig b;
+  b.id = "b";
+  CreateOptions options;
+  options.rig = "default";
+  const CreateResult created = f.engine->Create(b, options);
+  ASSERT_NE(created.id, 0u) << created.error;
+  EXPECT_NE(created.id, f.demo);
+  // Visible to the I/O side at once (lists, validation), streamed from the next tick on.
+  ASSERT_NE(f.engine->catalog()->FindEntity(created.id), nullptr);
+  EXPECT_EQ(f.engine->FindEntityByName("b"), created.id);
+  f.engine->RunTick(1, 1);
+  EXPECT_EQ(BlockCount(TakeFrame(*all)), 2);        // "every entity" includes new ones
+  EXPECT_EQ(BlockCount(TakeFrame(*only_demo)), 1);  // an explicit list does not
+  EXPECT_FALSE(f.engine->palette(created.id).empty());
+
+  // Refusals name their reason.
+  EXPECT_EQ(f.engine->Create(b, {}).code, protocol::ErrorCode::kDuplicateName);
+  EntityConfig bad_graph;
+  bad_graph.id = "c";
+  bad_graph.graph = "nope";
+  EXPECT_EQ(f.engine->Create(bad_graph, {}).code, protocol::ErrorCode::kUnknownGraph);
+  EntityConfig c;
+  c.id = "c";
+  CreateOptions bad_rig;
+  bad_rig.rig = "nope";
+  EXPECT_EQ(f.engine->Create(c, bad_rig).code, protocol::ErrorCode::kUnknownRig);
+  EntityConfig unnamed;
+  EXPECT_EQ(f.engine->Create(unnamed, {}).code, protocol::ErrorCode::kBadValue);
+
+  ASSERT_TRUE(f.engine->DestroyEntity(created.id));
+  EXPECT_FALSE(f.engine->DestroyEntity(created.id));
+  EXPECT_EQ(f.engine->catalog()->FindEntity(created.id), nullptr);
+  // A command for the destroyed entity queued after the destroy is ignored, not dangling.
+  f.engine->Push(SpeedCommand(f, created.id, 3.0f));
+  f.engine->RunTick(2, 1);
+  EXPECT_EQ(BlockCount(TakeFrame(*all)), 1);
+  EXPECT_TRUE(f.engine->palette(created.id).empty());
+  EXPECT_EQ(f.engine->counters().entities.load(), 1);
+  // Ids are not reused: a new entity never inherits a destroyed one's baselines.
+  const CreateResult again = f.engine->Create(b, {});
+  ASSERT_NE(again.id, 0u) << again.error;
+  EXPECT_GT(again.id, created.id);
+}
+
+TEST(Engine, EntityLimitIsEnforced) {
+  ManualClock clock{0};
+  EngineOptions options;
+  options.limits.max_entities = 2;
+  Engine engine(clock, options, nullptr);
+  std::string error;
+  ASSERT_TRUE(engine.AddRig({"default", "default"}, &error)) << error;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(engine.AddGraph({"default", "default", "default"}, &problems));
+  for (const char* name : {"a", "b"}) {
+    EntityConfig e;
+    e.id = name;
+    EXPECT_NE(engine.Create(e, {}).id, 0u);
+  }
+  EntityConfig third;
+  third.id = "c";
+  const CreateResult r = engine.Create(third, {});
+  EXPECT_EQ(r.id, 0u);
+  EXPECT_EQ(r.code, protocol::ErrorCode::kLimitExceeded);
+  ASSERT_TRUE(engine.DestroyEntity(engine.FindEntityByName("a")));
+  EXPECT_NE(engine.Create(third, {}).id, 0u);
+}
+
+TEST(Engine, JointOverrideChangesThePoseOnTheNextTick) {
+  Fixture f, g;
+  for (int t = 0; t < 10; ++t) {
+    f.engine->RunTick(t, 1);
+    g.engine->RunTick(t, 1);
+  }
+  const auto& names = f.engine->catalog()->entities.front().def->rig->skeleton.names;
+  const auto head = std::find(names.begin(), names.end(), "head");
+  ASSERT_NE(head, names.end());
+  Command o;
+  o.kind = Command::Kind::kSetJointOverride;
+  o.entity_id = f.demo;
+  o.param = static_cast<int>(head - names.begin());
+  o.rotation = glm::angleAxis(0.8f, glm::vec3(0.0f, 1.0f, 0.0f));
+  f.engine->Push(o);
+  f.engine->RunTick(10, 1);
+  g.engine->RunTick(10, 1);
+  EXPECT_NE(f.engine->instance(f.demo)->PoseHash(), g.engine->instance(g.demo)->PoseHash());
+  // Clearing it brings the pose back to the untouched twin's.
+  Command clear;
+  clear.kind = Command::Kind::kClearJointOverride;
+  clear.entity_id = f.demo;
+  clear.param = o.param;
+  f.engine->Push(clear);
+  f.engine->RunTick(11, 1);
+  g.engine->RunTick(11, 1);
+  EXPECT_EQ(f.engine->instance(f.demo)->PoseHash(), g.engine->instance(g.demo)->PoseHash());
+}
+
+TEST(Engine, GraphEventsReachSubscribersInEventsMessages) {
+  Fixture f;
+  auto outbox = std::make_shared<Outbox>(8, 64);
+  f.Subscribe(1, outbox, protocol::Encoding::kCompact);
+  f.engine->Push(SpeedCommand(f, f.demo, 2.0f));
+  std::vector<protocol::Event> events;
+  for (int t = 0; t < 120; ++t) {
+    f.engine->RunTick(t, 1);
+    std::vector<protocol::Event> now;
+    ASSERT_GE(BlockCount(TakeFrame(*outbox, &now)), 1);
+    for (const protocol::Event& e : now) {
+      EXPECT_EQ(e.entity_id, f.demo);
+      EXPECT_LE(e.tick, static_cast<uint32_t>(t));  // never from the future
+      EXPECT_GE(e.sub_tick, 0.0f);
+      EXPECT_LT(e.sub_tick, 1.0f);
+    }
+    events.insert(events.end(), now.begin(), now.end());
+    if (t == 60) {
+      Command fire;
+      fire.kind = Command::Kind::kFire;
+      fire.entity_id = f.demo;
+      fire.param = f.engine->catalog()->entities.front().def->FindParam("wave");
+      f.engine->Push(fire);
+    }
+  }
+  // State events name the transition ("layer:from->to"): enter when it fires, exit when its
+  // fade has finished and the state it left is gone.
+  int footsteps = 0, enter_locomotion = 0, exit_idle = 0, enter_wave = 0;
+  uint32_t entered_at = 0, exited_at = 0;
+  for (const protocol::Event& e : events) {
+    if (e.kind == protocol::EventKind::kMarker && e.name.rfind("footstep_", 0) == 0) ++footsteps;
+    if (e.kind == protocol::EventKind::kStateEnter && e.name == "base:idle->locomotion") {
+      ++enter_locomotion;
+      entered_at = e.tick;
+    }
+    if (e.kind == protocol::EventKind::kStateExit && e.name == "base:idle->locomotion") {
+      ++exit_idle;
+      exited_at = e.tick;
+    }
+    if (e.kind == protocol::EventKind::kStateEnter && e.name == "upper_body:none->wave" && e.tick > 60) ++enter_wave;
+  }
+  EXPECT_GE(footsteps, 2);  // walking for two seconds
+  EXPECT_EQ(enter_locomotion, 1);
+  EXPECT_EQ(exit_idle, 1);
+  EXPECT_GE(exited_at, entered_at);  // inertialized: the old state goes on the firing tick
+  EXPECT_EQ(enter_wave, 1);
+  EXPECT_EQ(f.engine->counters().events_sent.load(), events.size());
+}
+
+TEST(Engine, StateDirRestoreContinuesTheGraphExactly) {
+  Fixture f;
+  f.engine->Push(SpeedCommand(f, f.demo, 3.0f));
+  for (int t = 0; t < 97; ++t) f.engine->RunTick(t, 1);
+  // Through the state file, as a restart does.
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("posecast_engine_restore_" + std::to_string(::getpid()));
+  std::string error;
+  ASSERT_TRUE(WriteStateFile(dir, f.engine->Snapshot(), &error)) << error;
+  const std::optional<EngineSnapshot> state = ReadStateFile(dir, &error);
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(state) << error;
+  ASSERT_EQ(state->entities.size(), 1u);
+  ASSERT_FALSE(state->entities[0].graph_state.empty());
+
+  ManualClock clock{0};
+  Engine restored(clock, EngineOptions{}, nullptr);
+  ASSERT_TRUE(restored.AddRig({"default", "default"}, &error)) << error;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(restored.AddGraph({"default", "default", "default"}, &problems));
+  CreateOptions options;
+  options.id = state->entities[0].id;
+  options.graph_state = state->entities[0].graph_state;
+  const CreateResult r = restored.Create(state->entities[0].config, options);
+  ASSERT_EQ(r.id, f.demo) << r.error;
+  EXPECT_TRUE(r.graph_state_restored) << r.warning;
+  // A fresh instance with the same parameters (what restoring parameters alone gives) differs.
+  Engine fresh(clock, EngineOptions{}, nullptr);
+  ASSERT_TRUE(fresh.AddRig({"default", "default"}, &error));
+  ASSERT_TRUE(fresh.AddGraph({"default", "default", "default"}, &problems));
+  ASSERT_NE(fresh.CreateEntity(state->entities[0].config, 0, &error), 0u) << error;
+  for (int t = 97; t < 160; ++t) {
+    f.engine->RunTick(t, 1);
+    restored.RunTick(t - 97, 1);  // the restarted daemon counts its own ticks from 0
+    fresh.RunTick(t - 97, 1);
+    ASSERT_EQ(restored.instance(r.id)->PoseHash(), f.engine->instance(f.demo)->PoseHash()) << "tick " << t;
+  }
+  EXPECT_NE(fresh.instance(1)->PoseHash(), f.engine->instance(f.demo)->PoseHash());
+}
+
+TEST(Engine, DamagedGraphStateStartsFreshWithAWarning) {
+  Fixture f;
+  for (int t = 0; t < 10; ++t) f.engine->RunTick(t, 1);
+  EngineSnapshot snap = f.engine->Snapshot();
+  ASSERT_EQ(snap.entities.size(), 1u);
+  std::string bytes = snap.entities[0].graph_state;
+  ASSERT_GT(bytes.size(), 8u);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  bytes.resize(bytes.size() - 3);
+  ManualClock clock{0};
+  Engine engine(clock, EngineOptions{}, nullptr);
+  std::string error;
+  ASSERT_TRUE(engine.AddRig({"default", "default"}, &error));
+  std::vector<std::string> problems;
+  ASSERT_TRUE(engine.AddGraph({"default", "default", "default"}, &problems));
+  CreateOptions options;
+  options.graph_state = bytes;
+  const CreateResult r = engine.Create(snap.entities[0].config, options);
+  ASSERT_NE(r.id, 0u) << r.error;
+  EXPECT_FALSE(r.graph_state_restored);
+  EXPECT_NE(r.warning.find("graph state refused"), std::string::npos) << r.warning;
+  engine.RunTick(0, 1);
+  EXPECT_EQ(engine.instance(r.id)->tick(), 0);  // a fresh instance
+}
+
+TEST(Engine, StructuralChangesEventsAndStateCapturesDoNotAllocateOnTheTickThread) {
+  Fixture f(1);
+  auto raw = std::make_shared<Outbox>(4, 64);
+  auto compact = std::make_shared<Outbox>(4, 64);
+  f.Subscribe(1, raw, protocol::Encoding::kRaw);
+  f.Subscribe(2, compact, protocol::Encoding::kCompact);
+  f.engine->Push(SpeedCommand(f, f.demo, 2.5f));  // walking: footstep events every second
+  std::vector<protocol::FrameAckEntry> acks(1);
+  long tick_allocations = 0;
+  int captures = 0, collected = 0;
+  auto step = [&](int t) {
+    const long before = posecast::test::AllocationCount();
+    f.engine->RunTick(t, 1);
+    if (t % 30 == 0 && f.engine->CaptureShadows()) ++captures;  // the tick thread's share
+    tick_allocations += posecast::test::AllocationCount() - before;
+    for (Outbox* o : {raw.get(), compact.get()}) {
+      if (Outbox::Slot* s = o->TakeOldest()) o->Release(s);
+    }
+    acks[0] = {f.demo, static_cast<uint32_t>(t)};
+    compact->PushAcks(acks);
+    if (t % 30 == 5 && f.engine->CollectSnapshot()) ++collected;  // the writer thread's share
+  };
+  // Warm-up, with one entity created and destroyed so the frame slots have grown to two entities.
+  EntityConfig extra;
+  extra.id = "warm";
+  ASSERT_NE(f.engine->Create(extra, {}).id, 0u);
+  for (int t = 0; t < 70; ++t) step(t);
+  ASSERT_TRUE(f.engine->DestroyEntity(f.engine->FindEntityByName("warm")));
+  step(70);
+  tick_allocations = 0;
+  for (int t = 71; t < 671; ++t) {
+    // Names via append: GCC 12 misreports `"e" + std::to_string(t)` under -Wrestrict.
+    std::string name = "e";
+    if (t % 50 == 0) {
+      EntityConfig e;
+      e.id = name.append(std::to_string(t));
+      ASSERT_NE(f.engine->Create(e, {}).id, 0u);  // built here, inserted by the next tick
+    }
+    if (t % 50 == 20) {
+      name.append(std::to_string(t - 20));
+      ASSERT_TRUE(f.engine->DestroyEntity(f.engine->FindEntityByName(name)));
+    }
+    if (t % 100 == 0) {  // re-subscribe with other settings and a narrower list
+      Command c;
+      c.kind = Command::Kind::kSubscribe;
+      c.session_id = 2;
+      c.outbox = compact;
+      c.entity_ids = {f.demo};
+      f.engine->Push(std::move(c));
+    }
+    if (t % 100 == 50) f.Subscribe(2, compact, protocol::Encoding::kCompact);
+    step(t);
+  }
+  EXPECT_EQ(tick_allocations, 0);
+  EXPECT_GE(captures, 10);
+  EXPECT_EQ(collected, captures);
+  EXPECT_GT(f.engine->counters().events_sent.load(), 0u);
 }
 
 }  // namespace

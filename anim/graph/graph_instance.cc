@@ -58,6 +58,7 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
     state.v0.resize(2 * static_cast<size_t>(slots));
   }
   palette_.resize(skeleton_->num_joints());
+  InitIk();
   events_.resize(kMaxEventsPerTick);
   const size_t transitions_cap =
       g.machine_slots.size() * static_cast<size_t>(kMaxActiveStates + g.max_transitions_per_tick);
@@ -107,6 +108,11 @@ SetStatus GraphInstance::SetParam(int param, Value value) {
       target.x = clamp(value.x);
       target.y = clamp(value.y);
       break;
+    case ValueType::kVec3:
+      target.x = clamp(value.x);
+      target.y = clamp(value.y);
+      target.z = clamp(value.z);
+      break;
     case ValueType::kInt:
       if (p.has_range && (value.i < p.min || value.i > p.max)) {
         status = SetStatus::kClamped;
@@ -147,11 +153,6 @@ SetStatus GraphInstance::Fire(int param) {
   pending_triggers_ |= uint64_t{1} << sig.trigger_bit;
   trigger_age_[sig.trigger_bit] = 0;
   return SetStatus::kOk;
-}
-
-bool GraphInstance::trigger_pending(int param) const {
-  const ParamSignature& sig = graph_->params[param].signature;
-  return sig.type == ValueType::kTrigger && (pending_triggers_ >> sig.trigger_bit & 1) != 0;
 }
 
 SetStatus GraphInstance::SetJointOverride(int joint, const JointOverride& value) {
@@ -198,6 +199,11 @@ bool GraphInstance::has_joint_override(int joint) const {
   return joint >= 0 && joint < skeleton_->num_slots() && override_set_[joint] != 0;
 }
 
+bool GraphInstance::trigger_pending(int param) const {
+  const ParamSignature& sig = graph_->params[param].signature;
+  return sig.type == ValueType::kTrigger && (pending_triggers_ >> sig.trigger_bit & 1) != 0;
+}
+
 // Exponential approach with the half-life fixed at load: v += (target - v) * alpha.
 void GraphInstance::SmoothParams() {
   for (size_t i = 0; i < values_.size(); ++i) {
@@ -207,6 +213,7 @@ void GraphInstance::SmoothParams() {
     if (p.smooth_alpha < 1.0f) {
       v.x = v.x + (t.x - v.x) * p.smooth_alpha;
       v.y = v.y + (t.y - v.y) * p.smooth_alpha;
+      v.z = v.z + (t.z - v.z) * p.smooth_alpha;
     } else {
       v = t;
     }
@@ -230,6 +237,7 @@ void GraphInstance::Advance(int ticks) {
   ticks = std::max(ticks, 1);
   const int64_t tick = next_tick_ + ticks - 1;
   next_tick_ = tick + 1;
+  advance_ticks_ = ticks;
   num_events_ = 0;
   dropped_events_ = 0;
   num_started_ = 0;
@@ -237,7 +245,6 @@ void GraphInstance::Advance(int ticks) {
   SmoothParams();
   std::fill(transitions_this_tick_.begin(), transitions_this_tick_.end(), 0);
   for (size_t l = 0; l < g.layers.size(); ++l) StepMachine(g.layer_slot[l], tick, ticks);
-  advance_ticks_ = ticks;
   // Triggers nobody consumed this tick age; they expire after ttl_ticks evaluated ticks.
   for (int bit = 0; bit < kMaxTriggers; ++bit) {
     const uint64_t mask = uint64_t{1} << bit;
@@ -419,6 +426,7 @@ bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
   const ActiveState& top = m.stack[m.count - 1];
   const TransitionDef* running =
       m.count > 1 && top.transition >= 0 ? &machine.transitions[top.transition] : nullptr;
+  if (running == nullptr) InertialRunning(slot, tick, &running);
   if (running != nullptr && running->interrupt == Interrupt::kNone) return false;
   for (size_t t = 0; t < machine.transitions.size(); ++t) {
     const TransitionDef& tr = machine.transitions[t];
@@ -426,7 +434,6 @@ bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
     if (tr.to == top.state && !tr.from_explicit_self) continue;
     if (running != nullptr && running->interrupt == Interrupt::kHigherPriority &&
         tr.priority <= running->priority) {
-  if (running == nullptr) InertialRunning(slot, tick, &running);
       continue;
     }
     // Times accumulate tick by tick in doubles; an exit time reached up to that rounding counts.

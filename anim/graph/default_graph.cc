@@ -4,6 +4,11 @@ namespace posecast::graph {
 
 namespace {
 
+// Start, stop and the wave inertialize instead of crossfading (anim/README.md, section 5): the
+// new state plays at full weight from its first tick, so walk's feet are placed by walk alone
+// (a crossfade of idle and an unsynchronised walk cycle slides the feet) and the arm keeps its
+// momentum into and out of the wave (a slerp from the base pose lags, then catches up).
+//
 // Walk and run: the default character's clips are one two-step cycle each, the left foot
 // landing at 0 and the right at 0.5, and move at speed_mps 1.4 and 4.0 (their glTF extras), so
 // the blend space places them at those speeds and syncs them by the two foot-down markers.
@@ -72,15 +77,15 @@ blend1d = { by = "speed", samples = [{ clip = "walk", at = 1.4 }, { clip = "run"
 from = "idle"
 to = "locomotion"
 when = "speed > 0.1"
-duration_seconds = 0.25
-curve = "smoothstep"
+mode = "inertialize"
+duration_seconds = 0.3
 
 [[machines.base.transitions]]
 from = "locomotion"
 to = "idle"
 when = "speed < 0.05"
-duration_seconds = 0.3
-curve = "smoothstep"
+mode = "inertialize"
+duration_seconds = 0.35
 
 [machines.upper_body]
 entry = "none"
@@ -94,13 +99,15 @@ clip = "wave"
 from = "none"
 to = "wave"
 when = "consume(wave)"
-duration_seconds = 0.2
+mode = "inertialize"
+duration_seconds = 0.25
 
 [[machines.upper_body.transitions]]
 from = "wave"
 to = "none"
 exit_time_normalized = 1.0
-duration_seconds = 0.2
+mode = "inertialize"
+duration_seconds = 0.3
 )toml";
 
 }  // namespace

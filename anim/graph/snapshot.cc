@@ -157,6 +157,197 @@ bool ValidValue(const ParamDef& p, const Value& v) {
 
 bool FiniteTime(double t) { return std::isfinite(t) && std::fabs(t) <= kMaxTime; }
 
+// --- Joint overrides and inertialization (version 3) ---------------------------------------
+
+void WriteTransformTR(Writer& w, const anim::Transform& t) {
+  w.F32(t.translation.x);
+  w.F32(t.translation.y);
+  w.F32(t.translation.z);
+  w.F32(t.rotation.w);
+  w.F32(t.rotation.x);
+  w.F32(t.rotation.y);
+  w.F32(t.rotation.z);
+}
+
+// Translation within 1e9 and a unit rotation (up to kUnitRotationTolerance); scale is not
+// stored (the inertialization never reads it) and comes back as 1.
+bool ReadTransformTR(Reader& r, anim::Transform* t) {
+  for (int c = 0; c < 3; ++c) t->translation[c] = r.F32();
+  t->rotation.w = r.F32();
+  t->rotation.x = r.F32();
+  t->rotation.y = r.F32();
+  t->rotation.z = r.F32();
+  t->scale = glm::vec3(1.0f);
+  for (int c = 0; c < 3; ++c) {
+    if (!std::isfinite(t->translation[c]) || std::fabs(t->translation[c]) > 1e9f) return false;
+  }
+  return anim::IsUnitRotation(t->rotation);
+}
+
+void WriteVec3(Writer& w, const glm::vec3& v) {
+  w.F32(v.x);
+  w.F32(v.y);
+  w.F32(v.z);
+}
+
+bool ReadVec3(Reader& r, glm::vec3* v, float limit) {
+  for (int c = 0; c < 3; ++c) (*v)[c] = r.F32();
+  for (int c = 0; c < 3; ++c) {
+    if (!std::isfinite((*v)[c]) || std::fabs((*v)[c]) > limit) return false;
+  }
+  return true;
+}
+
+void WriteInertState(Writer& w, const std::vector<JointOverride>& overrides,
+                     const std::vector<uint8_t>& set, const std::vector<InertialState>& inertial) {
+  w.U32(static_cast<uint32_t>(overrides.size()));
+  for (size_t s = 0; s < overrides.size(); ++s) {
+    w.U(set[s], 1);
+    if (set[s] == 0) continue;
+    const JointOverride& o = overrides[s];
+    w.F32(o.rotation.w);
+    w.F32(o.rotation.x);
+    w.F32(o.rotation.y);
+    w.F32(o.rotation.z);
+    WriteVec3(w, o.translation);
+    w.U(o.has_translation ? 1 : 0, 1);
+    w.U(o.model_space ? 1 : 0, 1);
+    w.F32(o.weight);
+  }
+  w.U32(static_cast<uint32_t>(inertial.size()));
+  for (const InertialState& st : inertial) {
+    w.U(st.phase, 1);
+    w.I16(st.transition);
+    w.I64(st.fire_tick);
+    w.I64(st.out_tick[0]);
+    w.I64(st.out_tick[1]);
+    w.I64(st.target_tick);
+    w.F64(st.duration);
+    w.F64(st.elapsed);
+    w.F64(st.length);
+    w.F64(st.tau);
+    for (int k = 0; k < 2; ++k) {
+      if (st.out_tick[k] < 0) continue;
+      for (const anim::Transform& t : st.out[k]) WriteTransformTR(w, t);
+    }
+    if (st.phase == InertialState::kExtrapolating) {
+      for (const anim::Transform& t : st.target) WriteTransformTR(w, t);
+    }
+    if (st.phase == InertialState::kDecaying) {
+      for (size_t i = 0; i < st.x0.size(); ++i) {
+        WriteVec3(w, st.x0[i]);
+        WriteVec3(w, st.v0[i]);
+      }
+    }
+  }
+}
+
+// Decodes into *overrides, *set and *inertial (already sized like the instance's); on failure
+// returns false with *why set.
+bool ReadInertState(Reader& r, const GraphDef& g, const std::vector<int>& inertial_index,
+                    int64_t next_tick, std::vector<JointOverride>* overrides,
+                    std::vector<uint8_t>* set, std::vector<InertialState>* inertial,
+                    std::string* why) {
+  auto bad = [&](const std::string& text) {
+    *why = r.ok() ? text : "truncated at byte " + std::to_string(r.offset());
+    return false;
+  };
+  const uint32_t num_overrides = r.U32();
+  if (!r.ok() || num_overrides != overrides->size()) {
+    return bad("joint override count does not match the rig");
+  }
+  for (uint32_t s = 0; s < num_overrides; ++s) {
+    const std::string where = "joint override " + std::to_string(s) + ": ";
+    const uint64_t flag = r.U(1);
+    if (!r.ok() || flag > 1) return bad(where + "bad set flag");
+    (*set)[s] = static_cast<uint8_t>(flag);
+    JointOverride& o = (*overrides)[s];
+    o = JointOverride{};
+    if (flag == 0) continue;
+    o.rotation.w = r.F32();
+    o.rotation.x = r.F32();
+    o.rotation.y = r.F32();
+    o.rotation.z = r.F32();
+    const bool translation_ok = ReadVec3(r, &o.translation, 1e30f);
+    const uint64_t has_translation = r.U(1), model_space = r.U(1);
+    o.weight = r.F32();
+    if (!r.ok()) return bad("");
+    if (!anim::IsUnitRotation(o.rotation)) return bad(where + "rotation is not a unit quaternion");
+    if (!translation_ok) return bad(where + "translation not finite");
+    if (has_translation > 1 || model_space > 1) return bad(where + "bad flags");
+    if (!(o.weight >= 0.0f && o.weight <= 1.0f)) return bad(where + "weight out of [0, 1]");
+    o.has_translation = has_translation != 0;
+    o.model_space = model_space != 0;
+  }
+  const uint32_t num_inertial = r.U32();
+  if (!r.ok() || num_inertial != inertial->size()) {
+    return bad("inertialization count does not match the graph");
+  }
+  uint32_t index = 0;
+  for (size_t slot = 0; slot < inertial_index.size(); ++slot) {
+    if (inertial_index[slot] < 0) continue;
+    InertialState& st = (*inertial)[index++];
+    const MachineDef& machine = g.machines[g.machine_slots[slot].machine];
+    const std::string where = "inertialization of machine slot " + std::to_string(slot) + ": ";
+    const uint64_t phase = r.U(1);
+    st.transition = r.I16();
+    st.fire_tick = r.I64();
+    st.out_tick[0] = r.I64();
+    st.out_tick[1] = r.I64();
+    st.target_tick = r.I64();
+    st.duration = r.F64();
+    st.elapsed = r.F64();
+    st.length = r.F64();
+    st.tau = r.F64();
+    if (!r.ok()) return bad("");
+    if (phase > InertialState::kDecaying) return bad(where + "bad phase");
+    st.phase = static_cast<uint8_t>(phase);
+    const bool idle = st.phase == InertialState::kIdle;
+    if (idle ? st.transition != -1
+             : (st.transition < 0 ||
+                st.transition >= static_cast<int>(machine.transitions.size()) ||
+                machine.transitions[st.transition].mode != TransitionMode::kInertialize)) {
+      return bad(where + "bad transition " + std::to_string(st.transition));
+    }
+    auto tick_ok = [&](int64_t t) { return t >= -1 && t < next_tick; };
+    if (!tick_ok(st.fire_tick) || !tick_ok(st.out_tick[0]) || !tick_ok(st.out_tick[1]) ||
+        !tick_ok(st.target_tick) || (st.out_tick[0] < 0 && st.out_tick[1] >= 0) ||
+        (st.out_tick[1] >= 0 && st.out_tick[1] >= st.out_tick[0])) {
+      return bad(where + "bad ticks");
+    }
+    if (!FiniteTime(st.duration) || !FiniteTime(st.elapsed) || !FiniteTime(st.length) ||
+        !FiniteTime(st.tau) || st.duration < 0.0 || st.elapsed < 0.0 || st.length < 0.0 ||
+        st.tau < 0.0 || (st.phase == InertialState::kDecaying && !(st.length > 0.0))) {
+      return bad(where + "time out of range");
+    }
+    for (int k = 0; k < 2; ++k) {
+      if (st.out_tick[k] < 0) continue;
+      for (anim::Transform& t : st.out[k]) {
+        if (!ReadTransformTR(r, &t) || !r.ok()) return bad(where + "bad output pose");
+      }
+    }
+    if (st.phase == InertialState::kExtrapolating) {
+      if (st.target_tick < 0) return bad(where + "bad ticks");
+      for (anim::Transform& t : st.target) {
+        if (!ReadTransformTR(r, &t) || !r.ok()) return bad(where + "bad target pose");
+      }
+    }
+    if (st.phase == InertialState::kDecaying) {
+      for (size_t i = 0; i < st.x0.size(); ++i) {
+        if (!ReadVec3(r, &st.x0[i], 1e9f) || !ReadVec3(r, &st.v0[i], 1e9f)) {
+          return bad(where + "bad offset");
+        }
+      }
+    }
+    if (!r.ok()) return bad("");
+    st.request_tick = -1;
+    st.request_transition = -1;
+    st.eval_tick = -1;
+  }
+  return r.ok() || bad("");
+}
+
+
 }  // namespace
 
 uint64_t GraphIdentityHash(const GraphDef& g) {
@@ -227,6 +418,7 @@ std::string GraphInstance::Snapshot() const {
       w.F32(a.fade_weight);
     }
   }
+  WriteInertState(w, overrides_, override_set_, inertial_);
   return out;
 }
 
@@ -323,6 +515,14 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
       }
     }
   }
+  std::vector<JointOverride> overrides = overrides_;
+  std::vector<uint8_t> override_set = override_set_;
+  std::vector<InertialState> inertial = inertial_;
+  std::string why;
+  if (!ReadInertState(r, g, inertial_index_, next_tick, &overrides, &override_set, &inertial,
+                      &why)) {
+    return fail(why);
+  }
   if (!r.at_end()) return fail("trailing bytes at " + std::to_string(r.offset()));
   // Every nested machine that an active state plays must have a state of its own.
   for (uint32_t slot = 0; slot < num_slots; ++slot) {
@@ -340,6 +540,9 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
   pending_triggers_ = pending;
   trigger_age_ = std::move(ages);
   machines_ = std::move(machines);
+  overrides_ = std::move(overrides);
+  override_set_ = std::move(override_set);
+  inertial_ = std::move(inertial);
   return true;
 }
 

@@ -8,6 +8,14 @@
 //   u32 machine slot count, then per slot: i32 stack count, i64 last tick, and per stack entry
 //     i16 state, i16 transition, f64 elapsed, f64 phase, f64 fade elapsed, f64 fade duration,
 //     f32 fade weight
+//   u32 skeleton slot count, then per slot: u8 override set, and when set f32 rotation w, x, y,
+//     z, f32 translation x, y, z, u8 has_translation, u8 model_space, f32 weight
+//   u32 inertializing machine slot count (slots with an inertializing transition, in slot
+//     order), then per one: u8 phase (0 idle, 1 extrapolating, 2 decaying), i16 transition,
+//     i64 fire tick, i64 output ticks [2], i64 target tick, f64 duration, elapsed, quintic
+//     length, tau; per stored output (tick >= 0) and, when extrapolating, the target: per
+//     skeleton slot f32 translation x, y, z, rotation w, x, y, z; when decaying, per skeleton
+//     slot rotation then translation offset x0 and its velocity v0 (f32 x, y, z each)
 // Nothing may follow. Sampling cursors are not stored: they are search hints and sampling does
 // not depend on them. Per-tick outputs (palette, events, reports) are not state: they are
 // recomputed by the next tick.
@@ -19,7 +27,8 @@
 
 namespace posecast::graph {
 
-inline constexpr uint32_t kSnapshotVersion = 1;
+// 3: joint overrides and inertialization state (2: vec3 parameters and IK, helper "ik").
+inline constexpr uint32_t kSnapshotVersion = 3;
 inline constexpr char kSnapshotMagic[4] = {'P', 'C', 'G', 'S'};
 
 // FNV-1a 64 over everything a snapshot's meaning depends on: tick rate, parameter names, types

@@ -185,6 +185,53 @@ TEST(GraphInertialization, SkippedTicksDecayOverWholeSteps) {
   EXPECT_NE(s[12].angle, cut[12].angle);
 }
 
+// Snapshot -> restore -> run equals the uninterrupted run bit for bit from every tick around
+// an inertializing transition and its interruption (extrapolating, decaying, idle), with a
+// model-space joint override set and skipped ticks mixed in.
+TEST(GraphInertialization, SnapshotMidInertializationRestoresBitForBit) {
+  auto graph = LoadTestGraph(Graph("inertialize", 0.3));
+  ASSERT_NE(graph, nullptr);
+  auto drive = [](GraphInstance& g, int step) {
+    if (step == 10) SetGo(g, true);
+    if (step == 17) SetGo(g, false);
+    if (step == 12) {
+      JointOverride o;
+      o.rotation = glm::angleAxis(0.5f, glm::vec3(1, 0, 0));
+      o.model_space = true;
+      o.weight = 0.75f;
+      g.SetJointOverride(3, o);
+    }
+    g.Advance(step % 7 == 3 ? 2 : 1);
+  };
+  constexpr int kSteps = 50;
+  std::vector<uint64_t> expected;
+  {
+    GraphInstance g(graph);
+    for (int k = 0; k < kSteps; ++k) {
+      drive(g, k);
+      expected.push_back(g.PoseHash());
+    }
+  }
+  int mid = 0;
+  for (int k = 5; k < 40; ++k) {
+    GraphInstance a(graph);
+    for (int t = 0; t <= k; ++t) drive(a, t);
+    const InertialState* st = a.inertial_state(0);
+    ASSERT_NE(st, nullptr);
+    if (st->phase != InertialState::kIdle) ++mid;
+    const std::string bytes = a.Snapshot();
+    GraphInstance b(graph);
+    std::string error;
+    ASSERT_TRUE(b.Restore(bytes, &error)) << error;
+    EXPECT_EQ(b.Snapshot(), bytes) << k;
+    for (int t = k + 1; t < kSteps; ++t) {
+      drive(b, t);
+      ASSERT_EQ(b.PoseHash(), expected[t]) << "snapshot after step " << k << ", step " << t;
+    }
+  }
+  EXPECT_GE(mid, 10);  // many restore points really were mid-inertialization
+}
+
 TEST(GraphInertialization, UnknownModeIsAProblem) {
   LoadResult r = LoadGraph(Graph("blend", 0.3), "t.toml", testing::MakeTestRig());
   EXPECT_EQ(r.graph, nullptr);

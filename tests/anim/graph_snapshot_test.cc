@@ -60,11 +60,17 @@ TEST(GraphSnapshot, RestoreAtAnyTickContinuesBitForBit) {
   const std::vector<uint64_t> expected = UninterruptedHashes(g);
   // The hashes must actually move, or equality would prove nothing.
   EXPECT_NE(expected[10], expected[60]);
+  int mid_inertialization = 0;
   for (int k = 0; k < kTicks; k += 11) {
     auto instance = std::make_unique<GraphInstance>(g);
     for (int t = 0; t <= k; ++t) {
       ApplyInputs(*g, t, *instance);
       instance->Tick();
+    }
+    // The default graph inertializes: count restore points in the middle of a decay.
+    for (int slot = 0; slot < static_cast<int>(g->machine_slots.size()); ++slot) {
+      const InertialState* st = instance->inertial_state(slot);
+      if (st != nullptr && st->phase != InertialState::kIdle) ++mid_inertialization;
     }
     const std::string bytes = instance->Snapshot();
     auto restored = std::make_unique<GraphInstance>(g);
@@ -79,6 +85,7 @@ TEST(GraphSnapshot, RestoreAtAnyTickContinuesBitForBit) {
       ASSERT_EQ(restored->PoseHash(), expected[t]) << "snapshot after " << k << ", tick " << t;
     }
   }
+  EXPECT_GE(mid_inertialization, 2);
 }
 
 TEST(GraphSnapshot, KeepsSmoothingStateAndPendingTriggers) {

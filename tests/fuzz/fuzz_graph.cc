@@ -43,11 +43,22 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const bool high = ((tick / 7 + static_cast<int>(p)) & 1) != 0;
       v.x = high ? std::numeric_limits<float>::max() : -1e9f;
       v.y = high ? 3.0f : -3.0f;
+      v.z = high ? -1e30f : 2.0f;
       v.i = high ? 1 : 0;
       if (g.params[p].signature.type == ValueType::kTrigger) {
         if (tick % 5 == 0) instance.Fire(static_cast<int>(p));
       } else {
         instance.SetParam(static_cast<int>(p), v);
+      }
+    }
+    // IK target slots: far, degenerate (on joints) and cleared targets.
+    for (int slot = 0; slot < instance.num_targets(); ++slot) {
+      if (tick % 4 == 3) {
+        instance.ClearTarget(slot);
+      } else {
+        const float f = static_cast<float>(tick % 4);
+        instance.SetTarget(slot, glm::vec3(0.0f, f * (tick % 9 == 0 ? 1e6f : 1.0f), 0.0f),
+                           0.5f * f);
       }
     }
     instance.Advance(tick % 11 == 10 ? 13 : 1);

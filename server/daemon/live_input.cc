@@ -27,6 +27,9 @@ std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
   bool any_record = false;
   for (const EntityConfig& e : config.entities) any_record = any_record || e.input.record;
   const bool needs_input = Puppet::NeedsInput(config) || !flags.hid_replay.empty();
+  if (any_record && flags.take_dir.empty()) {
+    log.Printf("posecastd: warn record=true needs --take-dir DIR: no take is recorded");
+  }
   if (!needs_input && (flags.take_dir.empty() || !any_record)) {
     if (!flags.take_dir.empty()) {
       log.Printf("posecastd: warn take_dir=%s but no entity has bindings or record = true",
@@ -46,6 +49,12 @@ std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
       input::ReplayTrack track;
       if (!input::LoadReplayTrack(flags.hid_replay, descriptor, "", track, error)) {
         problems->push_back("--hid-replay: " + error);
+        return nullptr;
+      }
+      if (track.device.protocol == input::DeviceProtocol::kHid && track.descriptor.empty()) {
+        problems->push_back("--hid-replay: " + flags.hid_replay +
+                            " has no report descriptor: give one with --hid-descriptor F "
+                            "(a .desc.hex file)");
         return nullptr;
       }
       for (const std::string& w : track.warnings) {

@@ -241,6 +241,38 @@ TEST(LiveInput, BadBindingIsALoadErrorWithItsLine) {
       << d.Log();
 }
 
+// The other recording formats go through the same path: a libusb trace (Xbox 360 protocol) and
+// an .events file, which needs its descriptor.
+TEST(LiveInput, UsbTraceAndEventsRecordingsReplay) {
+  POSECAST_REQUIRE_SHARED("hid");
+  const fs::path dir = TempDir("formats");
+  const std::string config = Write(dir / "any.toml",
+                                   "[[entities]]\nid = \"demo\"\n[[entities.bindings]]\n"
+                                   "axis = \"leftx\"\nparam = \"speed\"\n");
+  const fs::path hid = testing::SharedDir() / "hid";
+  {
+    DaemonProcess d({"--config", config, "--listen", "127.0.0.1:0", "--for", "1500ms",
+                     "--hid-replay", (hid / "xbox360_wired_usb.usbtrace.txt").string()});
+    EXPECT_EQ(d.Wait(), 0) << d.Log();
+    EXPECT_TRUE(d.HasLine("input connected replay:xbox360_wired_usb.usbtrace.txt")) << d.Log();
+    EXPECT_TRUE(d.HasLine("(xbox360)")) << d.Log();
+  }
+  {
+    DaemonProcess d({"--config", config, "--listen", "127.0.0.1:0", "--for", "1500ms",
+                     "--hid-replay", (hid / "dualshock4_clone_usb.events").string()});
+    EXPECT_EQ(d.Wait(), 1) << d.Log();
+    EXPECT_TRUE(d.HasLine("has no report descriptor: give one with --hid-descriptor")) << d.Log();
+  }
+  {
+    DaemonProcess d({"--config", config, "--listen", "127.0.0.1:0", "--for", "1500ms",
+                     "--hid-replay", (hid / "dualshock4_clone_usb.events").string(),
+                     "--hid-descriptor", (hid / "dualshock4_usb.desc.hex").string()});
+    EXPECT_EQ(d.Wait(), 0) << d.Log();
+    EXPECT_TRUE(d.HasLine("hid_replay file=dualshock4_clone_usb.events reports=24")) << d.Log();
+    EXPECT_TRUE(d.HasLine("input connected replay:dualshock4_clone_usb.events")) << d.Log();
+  }
+}
+
 TEST(LiveInput, NoBindingsMeansNoInputAndTheHelpNamesTheFlags) {
   std::string out;
   ASSERT_EQ(Shell((testing::BinaryDir() / "server" / "posecastd").string() + " --help", &out), 0);

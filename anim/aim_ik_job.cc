@@ -36,11 +36,11 @@ bool AimIkJob::Run() const {
   const glm::vec3 to_target = target - position;
   if (!(glm::length(to_target) > 1e-8f)) return true;
   const glm::quat full = RotationBetween(current, to_target);
-  // Angle and axis of the shortest arc; clamp the angle, then weight it.
-  const float w = std::clamp(full.w, -1.0f, 1.0f);
-  const float angle = 2.0f * std::acos(w);
+  // Angle and axis of the shortest arc; clamp the angle, then weight it. atan2 rather than
+  // acos(w): acos loses small angles (w rounds to 1 below ~5e-4 rad).
   const glm::vec3 v(full.x, full.y, full.z);
   const float s = glm::length(v);
+  const float angle = 2.0f * std::atan2(s, std::max(full.w, 0.0f));
   if (!(s > 1e-8f)) {
     if (aligned != nullptr) *aligned = true;
     return true;

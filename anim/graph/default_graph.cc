@@ -108,6 +108,16 @@ to = "none"
 exit_time_normalized = 1.0
 mode = "inertialize"
 duration_seconds = 0.3
+
+# Look-at on the head, off until a point is set on the "look" target slot
+# (GraphInstance::SetTarget, model space), so the authored motion is unchanged by default.
+[[ik]]
+name = "look"
+kind = "aim"
+joint = "head"
+forward = [0.0, 0.0, 1.0]
+max_angle_degrees = 70
+target = { slot = "look" }
 )toml";
 
 }  // namespace

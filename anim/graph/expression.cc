@@ -19,6 +19,8 @@ std::string_view ToString(ValueType type) {
       return "enum";
     case ValueType::kVec2:
       return "vec2";
+    case ValueType::kVec3:
+      return "vec3";
     case ValueType::kTrigger:
       return "trigger";
   }
@@ -86,6 +88,7 @@ class ExpressionParser {
   }
   ValueType TypeOf(int n) { return ok_ ? nodes()[n].type : ValueType::kFloat; }
   bool IsNumber(ValueType t) { return t == ValueType::kFloat || t == ValueType::kInt; }
+  bool IsVector(ValueType t) { return t == ValueType::kVec2 || t == ValueType::kVec3; }
   int ToFloat(int n) {
     if (!ok_ || TypeOf(n) == ValueType::kFloat) return n;
     Node node;
@@ -242,15 +245,15 @@ class ExpressionParser {
     }
     return a;
   }
-  // Arithmetic is float (ints are promoted) or component-wise vec2 (with a float scalar for * /).
+  // Arithmetic is float (ints are promoted) or component-wise vec2 / vec3 (with a float scalar
+  // for * /).
   int Arith(Op op, int a, int b, std::string_view name) {
     if (!ok_) return 0;
     ValueType ta = TypeOf(a), tb = TypeOf(b);
     if (IsNumber(ta) && IsNumber(tb)) return Binary(op, ValueType::kFloat, ToFloat(a), ToFloat(b));
     const bool scale = (op == Op::kMul || op == Op::kDiv);
-    if ((ta == ValueType::kVec2 && tb == ValueType::kVec2 && !scale) ||
-        (ta == ValueType::kVec2 && IsNumber(tb) && scale)) {
-      return Binary(op, ValueType::kVec2, a, ToFloat(b));
+    if ((IsVector(ta) && tb == ta && !scale) || (IsVector(ta) && IsNumber(tb) && scale)) {
+      return Binary(op, ta, a, ToFloat(b));
     }
     Fail("cannot apply '" + std::string(name) + "' to " + std::string(ToString(ta)) + " and " +
          std::string(ToString(tb)));
@@ -269,7 +272,7 @@ class ExpressionParser {
       ++pos_;
       int a = Unary(depth + 1);
       ValueType t = TypeOf(a);
-      if (ok_ && !IsNumber(t) && t != ValueType::kVec2) Fail("operand of '-' must be a number");
+      if (ok_ && !IsNumber(t) && !IsVector(t)) Fail("operand of '-' must be a number");
       return Binary(Op::kNeg, t == ValueType::kInt ? ValueType::kFloat : t,
                     t == ValueType::kInt ? ToFloat(a) : a, -1);
     }
@@ -279,16 +282,20 @@ class ExpressionParser {
     int a = Primary(depth + 1);
     while (ok_ && Accept(".")) {
       std::string name = Identifier();
-      if (TypeOf(a) != ValueType::kVec2) {
-        Fail("'." + name + "' needs a vec2");
+      const ValueType t = TypeOf(a);
+      if (!IsVector(t)) {
+        Fail("'." + name + "' needs a vec2 or vec3");
         return 0;
       }
       if (name == "x")
         a = Binary(Op::kCompX, ValueType::kFloat, a, -1);
       else if (name == "y")
         a = Binary(Op::kCompY, ValueType::kFloat, a, -1);
+      else if (name == "z" && t == ValueType::kVec3)
+        a = Binary(Op::kCompZ, ValueType::kFloat, a, -1);
       else
-        Fail("unknown component '." + name + "' (use .x or .y)");
+        Fail("unknown component '." + name + "' of a " + std::string(ToString(t)) +
+             (t == ValueType::kVec3 ? " (use .x, .y or .z)" : " (use .x or .y)"));
     }
     return a;
   }
@@ -479,8 +486,8 @@ class ExpressionParser {
     }
     if (name == "length") {
       if (!arity(1)) return 0;
-      if (TypeOf(args[0]) != ValueType::kVec2) {
-        Fail("length() needs a vec2");
+      if (!IsVector(TypeOf(args[0]))) {
+        Fail("length() needs a vec2 or vec3");
         return 0;
       }
       return Binary(Op::kLength, ValueType::kFloat, args[0], -1);
@@ -564,6 +571,7 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
       const Value a = Eval(n.a, ctx);
       r.x = -a.x;
       r.y = -a.y;
+      r.z = -a.z;
       return r;
     }
     case Op::kAnd:
@@ -576,25 +584,31 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
     case Op::kDiv: {
       const Value a = Eval(n.a, ctx);
       const Value b = Eval(n.b, ctx);
-      const bool vec_b = nodes_[n.b].type == ValueType::kVec2;
-      const float bx = b.x, by = vec_b ? b.y : b.x;
+      const ValueType tb = nodes_[n.b].type;
+      const bool vec_b = tb == ValueType::kVec2 || tb == ValueType::kVec3;
+      const float bx = b.x, by = vec_b ? b.y : b.x, bz = vec_b ? b.z : b.x;
       if (n.op == Op::kAdd) {
         r.x = a.x + bx;
         r.y = a.y + by;
+        r.z = a.z + bz;
       }
       if (n.op == Op::kSub) {
         r.x = a.x - bx;
         r.y = a.y - by;
+        r.z = a.z - bz;
       }
       if (n.op == Op::kMul) {
         r.x = a.x * bx;
         r.y = a.y * by;
+        r.z = a.z * bz;
       }
       if (n.op == Op::kDiv) {  // division by zero gives 0, never inf/NaN into the graph
         r.x = bx == 0.0f ? 0.0f : a.x / bx;
         r.y = by == 0.0f ? 0.0f : a.y / by;
+        r.z = bz == 0.0f ? 0.0f : a.z / bz;
       }
-      if (n.type != ValueType::kVec2) r.y = 0.0f;
+      if (n.type != ValueType::kVec2 && n.type != ValueType::kVec3) r.y = 0.0f;
+      if (n.type != ValueType::kVec3) r.z = 0.0f;
       return r;
     }
     case Op::kEq:
@@ -646,7 +660,7 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
     }
     case Op::kLength: {
       const Value a = Eval(n.a, ctx);
-      r.x = std::sqrt(a.x * a.x + a.y * a.y);
+      r.x = std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);  // z is 0 for a vec2
       return r;
     }
     case Op::kCompX:
@@ -654,6 +668,9 @@ Value Expression::Eval(int index, const EvalContext& ctx) const {
       return r;
     case Op::kCompY:
       r.x = Eval(n.a, ctx).y;
+      return r;
+    case Op::kCompZ:
+      r.x = Eval(n.a, ctx).z;
       return r;
     case Op::kToFloat:
       r.x = static_cast<float>(Eval(n.a, ctx).i);

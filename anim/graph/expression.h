@@ -6,9 +6,9 @@
 //   cmp      := sum (('=='|'!='|'<'|'<='|'>'|'>=') sum)?
 //   sum      := prod (('+'|'-') prod)*   prod := unary (('*'|'/') unary)*
 //   unary    := ('!'|'-') unary | postfix
-//   postfix  := primary ('.x'|'.y')?
+//   postfix  := primary ('.x'|'.y'|'.z')?
 //   primary  := number | true | false | 'string' | name | name '(' args ')' | '(' ternary ')'
-// Functions: abs, min, max, clamp, length(vec2), consume(trigger), state_time(),
+// Functions: abs, min, max, clamp, length(vec2|vec3), consume(trigger), state_time(),
 // normalized_time(). Strings are enum values, only valid compared with an enum parameter.
 #pragma once
 
@@ -20,15 +20,18 @@
 
 namespace posecast::graph {
 
-enum class ValueType : uint8_t { kFloat, kInt, kBool, kEnum, kVec2, kTrigger };
+// kVec3 comes last so the numbering of the older types (part of snapshot identity) is kept.
+enum class ValueType : uint8_t { kFloat, kInt, kBool, kEnum, kVec2, kTrigger, kVec3 };
 
 std::string_view ToString(ValueType type);
 
-// One runtime value. float uses x; vec2 uses x, y; int, bool (0/1) and enum (value index) use i.
+// One runtime value. float uses x; vec2 uses x, y; vec3 x, y, z; int, bool (0/1) and enum
+// (value index) use i. Unused components stay 0.
 struct Value {
   float x = 0.0f;
   float y = 0.0f;
   int32_t i = 0;
+  float z = 0.0f;
 };
 
 // What an expression may name: the graph's parameters in declaration order.
@@ -96,6 +99,7 @@ class Expression {
     kLength,
     kCompX,
     kCompY,
+    kCompZ,
     kToFloat
   };
   struct Node {

@@ -29,8 +29,8 @@ struct ParamDef {
   ParamSignature signature;
   Value default_value;
   bool has_range = false;
-  float min = 0.0f, max = 0.0f;  // float, int and vec2 (per component)
-  float smooth_seconds = 0.0f;   // float/vec2 half-life; 0 = no smoothing
+  float min = 0.0f, max = 0.0f;  // float, int, vec2 and vec3 (per component)
+  float smooth_seconds = 0.0f;   // float/vec2/vec3 half-life; 0 = no smoothing
   float smooth_alpha = 1.0f;     // 1 - 2^(-dt / half-life), fixed at load
   int ttl_ticks = 0;             // trigger: ticks an unconsumed trigger stays pending
 };
@@ -146,6 +146,41 @@ struct MachineSlotDef {
   int report_capacity = 1;                     // leaf states this slot can report at once
 };
 
+// IK post-processing nodes ([[ik]] in the file; anim/README.md, "IK nodes"), run in declaration
+// order on the blended pose before FK output.
+enum class IkKind : uint8_t { kTwoBone, kAim, kChain };
+
+// Where a node's target (or a two-bone pole) comes from while its input slot is not set.
+struct IkPointSource {
+  enum class Kind : uint8_t { kNone, kConstant, kParam, kJoint };
+  Kind kind = Kind::kNone;
+  int param = -1;              // kParam: a vec2 or vec3 parameter
+  int axis_u = 0, axis_v = 1;  // vec2: the model axes that take (x, y)
+  int joint = -1;              // kJoint: skeleton slot
+  // kConstant: the point; kParam: added in model space; kJoint: in the joint's own frame.
+  glm::vec3 offset{0.0f};
+};
+
+struct IkNodeDef {
+  std::string name;
+  IkKind kind = IkKind::kAim;
+  int slot = -1;  // target input slot (GraphDef::target_slots) or -1
+  IkPointSource target;
+  IkPointSource pole;  // two_bone; kNone: the mid joint itself (keeps the current bend plane)
+  Expression weight;   // float, clamped to [0, 1] each tick
+  // two_bone: start, mid, end; aim: the joint; chain: every slot from start down to end.
+  std::vector<int16_t> joints;
+  glm::vec3 forward{0.0f, 0.0f, 1.0f};  // aim: joint-local axis turned onto the target
+  float max_angle = 3.14159265f;        // aim: radians
+  float soften = 1.0f;                  // two_bone
+  int max_iterations = 24;              // chain
+  float tolerance = 1e-4f;              // chain: relative to the chain length
+  float damping = 0.05f;                // chain: relative to the chain length
+  bool warm_start = true;               // chain
+  int warm_offset = 0;  // chain: first of its joints.size() - 1 warm-start quaternions
+  std::vector<int16_t> update_slots;  // joints[0] and its subtree, ascending: FK redone after
+};
+
 struct GraphDef {
   std::string source_label;  // file name used in messages
   int tick_hz = 60;
@@ -162,6 +197,10 @@ struct GraphDef {
   // Joint overrides (GraphInstance::SetJointOverride): weight per skeleton slot from the mask
   // named by the top-level `override_mask`; empty = every joint may be overridden at weight 1.
   std::vector<float> override_mask;
+  std::vector<IkNodeDef> ik;
+  std::vector<std::string> target_slots;  // named IK target inputs (GraphInstance::SetTarget)
+  int ik_warm_quats = 0;                  // warm-start quaternions of every chain node
+  int ik_max_chain = 0;                   // most joints in one chain node (scratch size)
   std::shared_ptr<const Rig> rig;
 
   int FindParam(std::string_view name) const;

@@ -58,6 +58,7 @@ GraphInstance::GraphInstance(std::shared_ptr<const GraphDef> graph)
     state.v0.resize(2 * static_cast<size_t>(slots));
   }
   palette_.resize(skeleton_->num_joints());
+  InitIk();
   events_.resize(kMaxEventsPerTick);
   const size_t transitions_cap =
       g.machine_slots.size() * static_cast<size_t>(kMaxActiveStates + g.max_transitions_per_tick);
@@ -106,6 +107,11 @@ SetStatus GraphInstance::SetParam(int param, Value value) {
     case ValueType::kVec2:
       target.x = clamp(value.x);
       target.y = clamp(value.y);
+      break;
+    case ValueType::kVec3:
+      target.x = clamp(value.x);
+      target.y = clamp(value.y);
+      target.z = clamp(value.z);
       break;
     case ValueType::kInt:
       if (p.has_range && (value.i < p.min || value.i > p.max)) {
@@ -207,6 +213,7 @@ void GraphInstance::SmoothParams() {
     if (p.smooth_alpha < 1.0f) {
       v.x = v.x + (t.x - v.x) * p.smooth_alpha;
       v.y = v.y + (t.y - v.y) * p.smooth_alpha;
+      v.z = v.z + (t.z - v.z) * p.smooth_alpha;
     } else {
       v = t;
     }

@@ -114,6 +114,19 @@ class GraphInstance {
   void ClearJointOverrides();
   bool has_joint_override(int joint) const;
 
+  // IK / look-at target input slots, declared by name in the graph ([[ik]] target.slot).
+  // Targets are in the entity's model space. While a slot is set, every node naming it aims at
+  // that point with its weight multiplied by `weight`; cleared, the node goes back to its
+  // declared source (param / joint / point), or is off without one.
+  // SetTarget: kUnknown for a bad slot; kWrongType for a non-finite target (ignored); kClamped
+  // when the weight was outside [0, 1] (NaN: 0) or a coordinate beyond +-1e5 (clamped).
+  int FindTarget(std::string_view name) const;  // -1 if the graph declares no such slot
+  SetStatus SetTarget(int slot, const glm::vec3& model_target, float weight = 1.0f);
+  void ClearTarget(int slot);
+  int num_targets() const { return static_cast<int>(graph_->target_slots.size()); }
+  const std::string& target_name(int slot) const { return graph_->target_slots[slot]; }
+  bool target_set(int slot) const { return target_slots_[slot].set != 0; }
+
   // Evaluates the next tick. Advance(n) evaluates the tick n ticks later, as if the n - 1 ticks
   // in between were skipped: time moves by n ticks in one step, events keep their exact ticks.
   void Tick() { Advance(1); }
@@ -135,6 +148,15 @@ class GraphInstance {
     return inertial_index_[slot] < 0 ? nullptr : &inertial_[inertial_index_[slot]];
   }
   const MachineState& machine_state(int slot) const { return machines_[slot]; }
+  // What IK node `node` ([[ik]] declaration order) did on the last tick.
+  struct IkReport {
+    bool active = false;  // had a target and a weight > 0
+    float weight = 0.0f;  // effective weight (node weight x slot weight)
+    glm::vec3 target{0.0f};
+    bool reached = false;  // two_bone / chain: the end within tolerance; aim: aligned
+    int iterations = 0;    // chain
+  };
+  const IkReport& ik_report(int node) const { return ik_reports_[node]; }
 
   // FNV-1a 64 over the palette: per joint in skin order, its 3x4 (top three rows of each column,
   // column by column) as float32 little-endian bytes.
@@ -156,6 +178,9 @@ class GraphInstance {
   bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
   void EvaluatePose();
   void ApplyJointOverrides(std::span<anim::Transform> pose);
+  void InitIk();  // graph_ik.cc: sizes the IK buffers (constructor)
+  void ApplyIk(std::span<anim::Transform> pose);  // graph_ik.cc; models_ must be FK of pose
+  bool ResolvePoint(const IkPointSource& source, glm::vec3* out) const;
   void StepMachine(int slot, int64_t tick, int ticks);
   void AdvanceActive(int slot, ActiveState& active, int64_t tick, int ticks);
   double PhaseRate(const StateDef& state);
@@ -192,6 +217,16 @@ class GraphInstance {
   int advance_ticks_ = 1;                   // ticks covered by the Advance being evaluated
   std::vector<JointOverride> overrides_;    // per skeleton slot
   std::vector<uint8_t> override_set_;       // per skeleton slot: 1 when overrides_[s] applies
+  struct TargetSlot {
+    glm::vec3 target{0.0f};
+    float weight = 0.0f;
+    uint8_t set = 0;
+  };
+  std::vector<TargetSlot> target_slots_;  // per GraphDef::target_slots
+  std::vector<glm::quat> ik_warm_;        // chain nodes' last full-weight solutions
+  std::vector<IkReport> ik_reports_;      // per IK node
+  std::vector<glm::mat4> ik_joints_;      // scratch: one chain's model matrices
+  std::vector<glm::quat> ik_corrections_;  // scratch: one chain's corrections
 
   std::vector<anim::Transform> pose_pool_;       // graph.pose_buffers poses
   std::vector<anim::SamplingContext> sampling_;  // per ClipDef

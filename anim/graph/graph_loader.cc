@@ -21,7 +21,7 @@ namespace internal {
 void Loader::Run(const toml::table& root) {
   CheckKeys(root,
             {"format", "rig", "tick_hz", "max_transitions_per_tick", "params", "clips", "masks",
-             "layers", "machines", "override_mask", "channels"},
+             "layers", "machines", "override_mask", "ik", "channels"},
             "", problems_);
   if (auto format = ReadString(root, "format", "", problems_, false)) {
     if (*format != "posecast-graph/1") {
@@ -78,6 +78,7 @@ void Loader::Run(const toml::table& root) {
   }
   ReadLayers(root);
   BuildMachineSlots();
+  ReadIk(root);
   CheckUnused();
 }
 
@@ -105,11 +106,12 @@ void Loader::ReadParams(const toml::table& root) {
     if (!type) continue;
     static const std::map<std::string, ValueType> kTypes = {
         {"float", ValueType::kFloat}, {"int", ValueType::kInt},   {"bool", ValueType::kBool},
-        {"enum", ValueType::kEnum},   {"vec2", ValueType::kVec2}, {"trigger", ValueType::kTrigger}};
+        {"enum", ValueType::kEnum},   {"vec2", ValueType::kVec2}, {"trigger", ValueType::kTrigger},
+        {"vec3", ValueType::kVec3}};
     auto found = kTypes.find(*type);
     if (found == kTypes.end()) {
       problems_.Add(Join(where, "type"),
-                    "unknown type '" + *type + "' (float, int, bool, enum, vec2, trigger)");
+                    "unknown type '" + *type + "' (float, int, bool, enum, vec2, vec3, trigger)");
       continue;
     }
     param.signature.type = found->second;
@@ -128,8 +130,8 @@ void Loader::ReadParams(const toml::table& root) {
 
 void Loader::ReadParamBody(const toml::table& t, const std::string& where, ParamDef& param) {
   const ValueType type = param.signature.type;
-  const bool numeric =
-      type == ValueType::kFloat || type == ValueType::kInt || type == ValueType::kVec2;
+  const bool numeric = type == ValueType::kFloat || type == ValueType::kInt ||
+                       type == ValueType::kVec2 || type == ValueType::kVec3;
   auto forbid = [&](std::string_view key, bool allowed) {
     if (!allowed && t.get(key) != nullptr) {
       problems_.Add(Join(where, key),
@@ -137,7 +139,8 @@ void Loader::ReadParamBody(const toml::table& t, const std::string& where, Param
     }
   };
   forbid("range", numeric);
-  forbid("smooth_seconds", type == ValueType::kFloat || type == ValueType::kVec2);
+  forbid("smooth_seconds",
+         type == ValueType::kFloat || type == ValueType::kVec2 || type == ValueType::kVec3);
   forbid("values", type == ValueType::kEnum);
   forbid("ttl_ticks", type == ValueType::kTrigger);
   forbid("default", type != ValueType::kTrigger);
@@ -248,21 +251,24 @@ void Loader::ReadDefault(const toml::table& t, const std::string& where, ParamDe
       }
       break;
     case ValueType::kVec2:
+    case ValueType::kVec3:
       if (node != nullptr) {
+        const bool three = param.signature.type == ValueType::kVec3;
+        const size_t n = three ? 3 : 2;
         const toml::array* a = node->as_array();
-        std::optional<double> x, y;
-        if (a != nullptr && a->size() == 2) {
-          x = NodeNumber(*a->get(0));
-          y = NodeNumber(*a->get(1));
+        std::optional<double> c[3];
+        bool ok = a != nullptr && a->size() == n;
+        for (size_t k = 0; ok && k < n; ++k) {
+          c[k] = NodeNumber(*a->get(k));
+          ok = c[k] && std::isfinite(*c[k]) && std::fabs(*c[k]) <= 1e9;
         }
-        if (!x || !y || !std::isfinite(*x) || !std::isfinite(*y) || std::fabs(*x) > 1e9 ||
-            std::fabs(*y) > 1e9) {
-          problems_.Add(at, "must be [x, y]");
+        if (!ok) {
+          problems_.Add(at, three ? "must be [x, y, z]" : "must be [x, y]");
         } else {
-          v.x = static_cast<float>(*x);
-          v.y = static_cast<float>(*y);
-          in_range(*x);
-          in_range(*y);
+          v.x = static_cast<float>(*c[0]);
+          v.y = static_cast<float>(*c[1]);
+          if (three) v.z = static_cast<float>(*c[2]);
+          for (size_t k = 0; k < n; ++k) in_range(*c[k]);
         }
       }
       break;

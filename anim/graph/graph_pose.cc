@@ -149,6 +149,7 @@ void GraphInstance::EvaluatePose() {
   fk.input = accumulated;
   fk.output = models_;
   fk.Run();
+  ApplyIk(accumulated);  // IK nodes, after overrides; keeps models_ up to date
   anim::PaletteJob palette;
   palette.skeleton = skeleton_;
   palette.models = models_;

@@ -48,6 +48,12 @@ class Loader {
   int AddMachineSlot(int machine, int parent, int layer, const std::string& prefix,
                      std::vector<int>& path, const std::string& where);
   int PoseBuffersFor(int machine, int depth) const;
+  // IK nodes (ik_loader.cc).
+  void ReadIk(const toml::table& root);
+  void ReadIkNode(const toml::table& t, const std::string& where, IkNodeDef& node);
+  bool ReadPointSource(const toml::node& n, const std::string& where, bool allow_slot,
+                       IkPointSource& out, std::string* slot);
+  bool IsAncestor(int ancestor, int slot) const;
   void CheckUnused();
   bool CompileExpression(std::string_view text, const std::string& where, Expression& out);
   int FindMachine(std::string_view name) const;

@@ -122,6 +122,7 @@ class Reader {
 void WriteValue(Writer& w, const Value& v) {
   w.F32(v.x);
   w.F32(v.y);
+  w.F32(v.z);
   w.I32(v.i);
 }
 
@@ -129,6 +130,7 @@ Value ReadValue(Reader& r) {
   Value v;
   v.x = r.F32();
   v.y = r.F32();
+  v.z = r.F32();
   v.i = r.I32();
   return v;
 }
@@ -142,7 +144,9 @@ bool ValidValue(const ParamDef& p, const Value& v) {
     case ValueType::kFloat:
       return in_range(v.x);
     case ValueType::kVec2:
-      return in_range(v.x) && in_range(v.y);
+      return in_range(v.x) && in_range(v.y) && v.z == 0.0f;
+    case ValueType::kVec3:
+      return in_range(v.x) && in_range(v.y) && in_range(v.z);
     case ValueType::kInt:
       return !p.has_range || (v.i >= p.min && v.i <= p.max);
     case ValueType::kBool:
@@ -347,7 +351,6 @@ bool ReadInertState(Reader& r, const GraphDef& g, const std::vector<int>& inerti
   return r.ok() || bad("");
 }
 
-
 }  // namespace
 
 uint64_t GraphIdentityHash(const GraphDef& g) {
@@ -386,6 +389,16 @@ uint64_t GraphIdentityHash(const GraphDef& g) {
   for (const std::string& name : skeleton.names) h.Str(name);
   for (int parent : skeleton.parents) h.I64(parent);
   h.I64(skeleton.num_joints());
+  h.U64(g.ik.size());
+  for (const IkNodeDef& n : g.ik) {
+    h.Str(n.name);
+    h.I64(static_cast<int>(n.kind));
+    h.I64(n.slot);
+    h.U64(n.joints.size());
+    for (int j : n.joints) h.I64(j);
+  }
+  h.U64(g.target_slots.size());
+  for (const std::string& name : g.target_slots) h.Str(name);
   return h.value();
 }
 
@@ -417,6 +430,21 @@ std::string GraphInstance::Snapshot() const {
       w.F64(a.fade_duration);
       w.F32(a.fade_weight);
     }
+  }
+  w.U32(static_cast<uint32_t>(target_slots_.size()));
+  for (const TargetSlot& t : target_slots_) {
+    w.U(t.set, 1);
+    w.F32(t.target.x);
+    w.F32(t.target.y);
+    w.F32(t.target.z);
+    w.F32(t.weight);
+  }
+  w.U32(static_cast<uint32_t>(ik_warm_.size()));
+  for (const glm::quat& q : ik_warm_) {
+    w.F32(q.w);
+    w.F32(q.x);
+    w.F32(q.y);
+    w.F32(q.z);
   }
   WriteInertState(w, overrides_, override_set_, inertial_);
   return out;
@@ -515,6 +543,45 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
       }
     }
   }
+  // IK target slots (values SetTarget could produce) and chain warm starts (unit quaternions).
+  const uint32_t num_targets = r.U32();
+  if (!r.ok()) return truncated();
+  if (num_targets != g.target_slots.size()) return fail("IK target count does not match the graph");
+  std::vector<TargetSlot> target_slots(num_targets);
+  for (uint32_t i = 0; i < num_targets; ++i) {
+    TargetSlot& t = target_slots[i];
+    t.set = static_cast<uint8_t>(r.U(1));
+    t.target.x = r.F32();
+    t.target.y = r.F32();
+    t.target.z = r.F32();
+    t.weight = r.F32();
+    if (!r.ok()) return truncated();
+    const std::string where = "IK target '" + g.target_slots[i] + "': ";
+    if (t.set > 1) return fail(where + "bad set flag");
+    for (int c = 0; c < 3; ++c) {
+      if (!std::isfinite(t.target[c]) || std::fabs(t.target[c]) > 1e5f)
+        return fail(where + "target out of range");
+    }
+    if (!(t.weight >= 0.0f && t.weight <= 1.0f)) return fail(where + "weight out of [0, 1]");
+    if (t.set == 0 && (t.weight != 0.0f || t.target != glm::vec3(0.0f)))
+      return fail(where + "values of a slot that is not set");
+  }
+  const uint32_t num_warm = r.U32();
+  if (!r.ok()) return truncated();
+  if (num_warm != static_cast<uint32_t>(g.ik_warm_quats))
+    return fail("IK warm-start count does not match the graph");
+  std::vector<glm::quat> warm(num_warm);
+  for (uint32_t i = 0; i < num_warm; ++i) {
+    glm::quat& q = warm[i];
+    q.w = r.F32();
+    q.x = r.F32();
+    q.y = r.F32();
+    q.z = r.F32();
+    if (!r.ok()) return truncated();
+    const float len2 = glm::dot(q, q);
+    if (!std::isfinite(len2) || std::fabs(len2 - 1.0f) > 1e-3f)
+      return fail("IK warm start " + std::to_string(i) + " is not a unit quaternion");
+  }
   std::vector<JointOverride> overrides = overrides_;
   std::vector<uint8_t> override_set = override_set_;
   std::vector<InertialState> inertial = inertial_;
@@ -540,6 +607,8 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
   pending_triggers_ = pending;
   trigger_age_ = std::move(ages);
   machines_ = std::move(machines);
+  target_slots_ = std::move(target_slots);
+  ik_warm_ = std::move(warm);
   overrides_ = std::move(overrides);
   override_set_ = std::move(override_set);
   inertial_ = std::move(inertial);

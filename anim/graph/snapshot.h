@@ -3,11 +3,14 @@
 // Byte layout, all integers and floats little-endian, floats as their IEEE bit patterns (so a
 // restore is bit exact):
 //   "PCGS" | u32 version (kSnapshotVersion) | u64 GraphIdentityHash | i64 next tick
-//   u32 parameter count, then per parameter: smoothed (f32 x, f32 y, i32 i), target (same)
+//   u32 parameter count, then per parameter: smoothed (f32 x, f32 y, f32 z, i32 i), target (same)
 //   u64 pending trigger bits | kMaxTriggers × i32 trigger age
 //   u32 machine slot count, then per slot: i32 stack count, i64 last tick, and per stack entry
 //     i16 state, i16 transition, f64 elapsed, f64 phase, f64 fade elapsed, f64 fade duration,
 //     f32 fade weight
+//   u32 IK target slot count, then per slot: u8 set, f32 x, f32 y, f32 z, f32 weight (all 0 when
+//     not set) | u32 IK warm-start count, then per quaternion f32 w, x, y, z (chain nodes in
+//     declaration order, each joint of the chain but its end)
 //   u32 skeleton slot count, then per slot: u8 override set, and when set f32 rotation w, x, y,
 //     z, f32 translation x, y, z, u8 has_translation, u8 model_space, f32 weight
 //   u32 inertializing machine slot count (slots with an inertializing transition, in slot
@@ -27,7 +30,8 @@
 
 namespace posecast::graph {
 
-// 3: joint overrides and inertialization state (2: vec3 parameters and IK, helper "ik").
+// 2: vec3 parameters (z), IK target slots and chain warm starts.
+// 3: joint overrides and inertialization state.
 inline constexpr uint32_t kSnapshotVersion = 3;
 inline constexpr char kSnapshotMagic[4] = {'P', 'C', 'G', 'S'};
 

@@ -159,6 +159,15 @@ void ApplyInput(const InputLine& input, graph::GraphInstance& instance) {
           v.y = value[1].get<float>();
         }
         break;
+      case graph::ValueType::kVec3:
+        typed = value.is_array() && value.size() == 3 && value[0].is_number() &&
+                value[1].is_number() && value[2].is_number();
+        if (typed) {
+          v.x = value[0].get<float>();
+          v.y = value[1].get<float>();
+          v.z = value[2].get<float>();
+        }
+        break;
       case graph::ValueType::kTrigger:
         warn(name, "is a trigger: use \"fire\", ignored");
         continue;

@@ -1,8 +1,8 @@
 // `posecast set HOST:PORT ENTITY PARAM VALUE --token T` and
 // `posecast fire HOST:PORT ENTITY TRIGGER --token T` share this connection helper (control.h).
-// VALUE: a number, true/false, an enum name, or x,y for a vec2. Exit 0 on success, 1 with a
-// message on refusal, 2 on a usage error. Without --token the tool connects as a viewer, which
-// the daemon refuses.
+// VALUE: a number, true/false, an enum name, x,y for a vec2 or x,y,z for a vec3. Exit 0 on
+// success, 1 with a message on refusal, 2 on a usage error. Without --token the tool connects
+// as a viewer, which the daemon refuses.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -29,9 +29,16 @@ bool ParseParamValue(std::string_view text, protocol::ParamValue* out) {
   };
   const size_t comma = v.find(',');
   if (comma != std::string::npos) {
-    out->type = protocol::ParamType::kVec2;
-    return v.find(',', comma + 1) == std::string::npos && number(v.substr(0, comma), &out->f[0]) &&
-           number(v.substr(comma + 1), &out->f[1]);
+    const size_t second = v.find(',', comma + 1);
+    if (second == std::string::npos) {
+      out->type = protocol::ParamType::kVec2;
+      return number(v.substr(0, comma), &out->f[0]) && number(v.substr(comma + 1), &out->f[1]);
+    }
+    out->type = protocol::ParamType::kVec3;
+    return v.find(',', second + 1) == std::string::npos &&
+           number(v.substr(0, comma), &out->f[0]) &&
+           number(v.substr(comma + 1, second - comma - 1), &out->f[1]) &&
+           number(v.substr(second + 1), &out->f[2]);
   }
   if (number(v, &out->f[0])) {
     out->type = protocol::ParamType::kFloat;
@@ -50,7 +57,8 @@ int RunSet(Args args) {
   }
   protocol::ParamValue value;
   if (!ParseParamValue(control.positional[3], &value)) {
-    std::fprintf(stderr, "posecast set: VALUE must be a number, true/false, an enum name or x,y\n");
+    std::fprintf(stderr,
+                 "posecast set: VALUE must be a number, true/false, an enum name, x,y or x,y,z\n");
     return 2;
   }
   return RunControl("set", control, [&](client::Client& c, uint32_t id, std::string* error) {

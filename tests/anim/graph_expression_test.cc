@@ -115,7 +115,7 @@ TEST(GraphExpression, ReportsNamesAndTypeErrors) {
   EXPECT_EQ(f.Error("speed > 1)"), "unexpected ')'");
   EXPECT_EQ(f.Error("foo(1)"), "unknown function 'foo()'");
   EXPECT_EQ(f.Error("min(1)"), "min() takes 2 argument(s)");
-  EXPECT_EQ(f.Error("speed.x"), "'.x' needs a vec2");
+  EXPECT_EQ(f.Error("speed.x"), "'.x' needs a vec2 or vec3");
   EXPECT_EQ(f.Error(std::string(200, '(') + "1" + std::string(200, ')')),
             "expression nested too deeply");
 }

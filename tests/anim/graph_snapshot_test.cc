@@ -144,8 +144,8 @@ TEST(GraphSnapshot, RefusesDamagedSnapshots) {
   bad[0] = 'X';
   ExpectRefused(g, bad, "bad magic");
   bad = good;
-  bad[4] = 2;  // version 2
-  ExpectRefused(g, bad, "version 2");
+  bad[4] = 99;  // version 99
+  ExpectRefused(g, bad, "version 99");
   bad = good;
   bad[8] ^= 1;  // identity hash
   ExpectRefused(g, bad, "different graph");

@@ -10,6 +10,7 @@
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_loader.h"
 #include "protocol/frame.h"
+#include "server/daemon/udp_frames.h"
 
 namespace posecast::daemon {
 
@@ -857,6 +858,21 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
   Outbox::Slot* slot = sub.outbox->Acquire(frame_bytes_bound_);
   if (slot == nullptr) return;
   const std::span<uint8_t> out(slot->data.data(), frame_bytes_bound_);
+  if (sub.transport == protocol::Transport::kUdp) {
+    // Events are TCP messages: not carried in datagrams (yet), so dropped for UDP sessions.
+    counters_.events_dropped.fetch_add(sub.num_events, std::memory_order_relaxed);
+    sub.num_events = 0;
+    const size_t bytes = EncodeUdp(sub, tick, out);
+    if (bytes == 0) {
+      sub.outbox->Abandon(slot);
+      return;
+    }
+    sub.outbox->Publish(slot, bytes);
+    counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+    (sub.encoding == Encoding::kRaw ? counters_.bytes_raw : counters_.bytes_compact)
+        .fetch_add(bytes, std::memory_order_relaxed);
+    return;
+  }
   size_t pos = 0, message_start = 0;
   std::optional<protocol::FrameBuilder> frame;
   auto close = [&] {
@@ -978,6 +994,46 @@ void Engine::QueueEvents() {
     for (const std::string* name : inst.finished()) queue(tick, 0.0f, protocol::EventKind::kStateExit, name);
     for (const std::string* name : inst.started()) queue(tick, 0.0f, protocol::EventKind::kStateEnter, name);
   }
+}
+
+// UDP: the same choices as Encode (acknowledged baselines, raw fallback), packed into
+// datagram records by UdpFramePacker (pieces when a block does not fit one datagram).
+size_t Engine::EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out) {
+  UdpFramePacker packer(out, tick);
+  for (size_t i = 0; i < entities_.size(); ++i) {
+    Subscriber::Track& track = sub.tracks[i];
+    if (!track.on) continue;
+    const Entity& e = *entities_[i];
+    bool ok = false;
+    const protocol::QuantizedPose* current = e.quantized_ok ? e.quantized.Find(tick) : nullptr;
+    if (sub.encoding == Encoding::kCompact && current != nullptr) {
+      protocol::Baselines base;
+      uint32_t a = 0, b = 0;
+      bool has_b = false;
+      if (track.tracker.Newest(a, has_b, b)) {
+        base.a = e.quantized.Find(a);
+        base.b = has_b && base.a != nullptr ? e.quantized.Find(b) : nullptr;
+      }
+      ok = packer.AddCompact(e.rig->codec, e.id, *current, base);
+      if (ok) {
+        track.tracker.OnSent(tick);
+        if (base.a == nullptr) counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    if (!ok) {
+      if (sub.encoding == Encoding::kCompact) {
+        counters_.raw_fallbacks.fetch_add(1, std::memory_order_relaxed);
+      }
+      protocol::PoseInput in;
+      in.tick = tick;
+      in.palette = e.instance->palette();
+      in.model = e.model;
+      in.morph_weights = e.morphs;
+      ok = packer.AddRaw(e.rig->codec, e.id, in);
+    }
+    if (!ok) counters_.encode_errors.fetch_add(1, std::memory_order_relaxed);
+  }
+  return packer.Finish();
 }
 
 void Engine::RunTick(int64_t tick, int advance) {

@@ -146,6 +146,14 @@ bool Server::Start() {
   HostPort bound = config_.listen;
   bound.port = listen_port_;
   log_.Printf("posecastd: listening on %s", bound.ToString().c_str());
+  udp_ = std::make_unique<UdpTransport>(io_);
+  udp_->set_clock([this] { return clock_.NowNs(); });
+  if (udp_->Open(endpoint.address(), listen_port_, &error)) {
+    log_.Printf("posecastd: info udp_socket port=%u (frames for transport=udp subscriptions)", udp_->port());
+  } else {
+    log_.Printf("posecastd: warn udp_unavailable problem=\"%s\" (frames over TCP only)", error.c_str());
+    udp_.reset();
+  }
   if (config_.metrics) {
     metrics_acceptor_.emplace(io_);
     if (!Resolve(io_, *config_.metrics, &endpoint, &error) || !Listen(*metrics_acceptor_, endpoint, &error)) {
@@ -276,6 +284,7 @@ void Server::WaitWake() {
                         [this](std::error_code ec, size_t) {
                           if (ec) return;
                           for (auto& [id, session] : sessions_) session->KickWrite();
+                          if (udp_) udp_->Flush(clock_.NowNs());
                           WaitWake();
                         });
 }
@@ -356,6 +365,7 @@ int Server::Run(int64_t for_ns) {
   asio::post(io_, [this] {
     std::error_code ec;
     acceptor_.close(ec);
+    if (udp_) udp_->Close();
     if (metrics_acceptor_) metrics_acceptor_->close(ec);
     signals_.cancel(ec);
     wake_.close(ec);
@@ -426,6 +436,7 @@ std::string Server::MetricsText() {
       out << "posecast_disconnects_total{reason=\"" << reason << "\"} " << n << "\n";
     }
   }
+  if (udp_) out << udp_->core().MetricsText();
   return out.str();
 }
 

@@ -19,6 +19,7 @@
 #include "server/daemon/log.h"
 #include "server/daemon/session.h"
 #include "server/daemon/state_store.h"
+#include "server/daemon/udp_transport.h"
 
 namespace posecast::daemon {
 
@@ -58,6 +59,7 @@ class Server {
   bool IsControllerToken(const std::string& token) const;
   void Remove(uint64_t id, const std::string& reason);
   std::string MetricsText();
+  UdpTransport* udp() { return udp_.get(); }  // null: no UDP socket
   uint16_t listen_port() const { return listen_port_; }
   size_t session_count() const { return sessions_.size(); }
 
@@ -86,6 +88,7 @@ class Server {
   std::atomic<bool> stop_{false};
   std::atomic<bool> reload_requested_{false};
   uint16_t listen_port_ = 0;
+  std::unique_ptr<UdpTransport> udp_;  // frames for transport=udp, on the listen port
   ServerCounters counters_;
   std::vector<std::string> tokens_;
 };

@@ -49,6 +49,7 @@ void Session::Stop(const std::string& reason) {
   c.kind = Command::Kind::kSessionClosed;
   c.session_id = id_;
   server_.engine().Push(std::move(c));
+  if (UdpTransport* udp = server_.udp()) udp->core().Unregister(id_);
   server_.Remove(id_, reason);
 }
 
@@ -254,7 +255,12 @@ bool Session::HandleHello(const MessageView& view) {
   answer.tick_rate_hz = static_cast<uint16_t>(server_.engine().tick_rate_hz());
   answer.current_tick = server_.engine().current_tick();
   answer.max_message_bytes = std::max<uint32_t>(1024, server_.config().limits.max_message_bytes);
-  answer.udp_port = 0;
+  if (UdpTransport* udp = server_.udp()) {
+    answer.udp_port = udp->port();
+    answer.udp_cookie = udp->core().Register(id_, server_.clock().NowNs());
+  } else {
+    answer.udp_port = 0;
+  }
   Reply(answer);
   server_.log().Printf("posecastd: info session_hello session=%llu peer=%s role=%s client=\"%s\"",
                        static_cast<unsigned long long>(id_), peer_.c_str(),
@@ -576,15 +582,25 @@ bool Session::Handle(const MessageView& view) {
     case MessageType::kSubscribe: {
       protocol::Subscribe sub;
       if (!Decode(view, sub)) return malformed();
+      std::shared_ptr<Outbox> target = outbox_;
       if (sub.transport == protocol::Transport::kUdp) {
-        ReplyError(sub.request_id, ErrorCode::kUnexpectedMessage,
-                   "this daemon streams over TCP only (no UDP yet)");
-        return true;
+        UdpTransport* udp = server_.udp();
+        if (udp == nullptr) {
+          ReplyError(sub.request_id, ErrorCode::kUnexpectedMessage,
+                     "this daemon has no UDP socket (streams over TCP only)");
+          return true;
+        }
+        if (!udp_outbox_) {
+          udp_outbox_ = std::make_shared<Outbox>(server_.config().limits.send_queue_frames, 4096);
+          udp->core().SetOutbox(id_, udp_outbox_);
+        }
+        target = udp_outbox_;
       }
       Command c;
       c.kind = Command::Kind::kSubscribe;
       c.session_id = id_;
-      c.outbox = outbox_;
+      c.outbox = target;
+      c.transport = sub.transport;
       c.encoding = sub.encoding == 0 ? protocol::Encoding::kRaw : protocol::Encoding::kCompact;
       c.rate_divisor = sub.rate_divisor;
       c.entity_ids = std::move(sub.entity_ids);

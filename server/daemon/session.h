@@ -55,6 +55,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::deque<std::vector<uint8_t>> control_;
   size_t control_bytes_ = 0;
   std::shared_ptr<Outbox> outbox_;
+  std::shared_ptr<Outbox> udp_outbox_;  // frames of a transport=udp subscription
   Outbox::Slot* writing_slot_ = nullptr;
   bool writing_ = false;
   int64_t write_started_ns_ = 0;

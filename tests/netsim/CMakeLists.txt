@@ -12,3 +12,7 @@ target_link_libraries(posecast-netsim PRIVATE posecast_netsim)
 
 posecast_add_test(netsim_test SOURCES link_test.cc LIBS posecast_netsim)
 posecast_add_test(udp_core_test SOURCES udp_core_test.cc LIBS posecast_daemon)
+posecast_add_test(udp_sim_test SOURCES udp_sim_test.cc LIBS posecast_netsim posecast_daemon posecast_client)
+posecast_add_test(udp_loopback_test SOURCES udp_loopback_test.cc
+                  LIBS posecast_netsim posecast_client nlohmann_json::nlohmann_json)
+add_dependencies(udp_loopback_test posecastd posecast)

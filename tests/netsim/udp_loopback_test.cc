@@ -1,0 +1,104 @@
+// Real sockets on 127.0.0.1 (short runs): posecastd's UDP stream through the netsim proxy to the
+// client library, and `posecast watch --json` over UDP. Timing assertions are loose (wall clock
+// on a shared machine); the exact bounds are asserted on simulated time in udp_sim_test.cc.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "client/lib/client.h"
+#include "netsim/proxy.h"
+#include "server/daemon_process.h"
+
+namespace posecast {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+void PollFor(client::Client& c, double seconds) {
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  while (Clock::now() < end) c.Poll(20);
+}
+
+TEST(UdpLoopback, StreamsThroughALossyProxyAndRecoversAfterAnOutage) {
+  testing::DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "15s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  netsim::LinkConfig up, down;
+  up.loss = down.loss = 0.10;
+  up.delay_ms = down.delay_ms = 20;
+  up.jitter_ms = down.jitter_ms = 10;
+  up.seed = 1;
+  down.seed = 2;
+  netsim::UdpProxy proxy(port, up, down);
+  std::string error;
+  ASSERT_TRUE(proxy.Start(&error)) << error;
+
+  client::ClientOptions options;
+  options.port = port;
+  options.transport = protocol::Transport::kUdp;
+  options.udp_port = proxy.front_port();
+  options.udp_fallback_to_tcp = false;
+  options.bind_timeout_ms = 3000;
+  client::Client c(options);
+  ASSERT_TRUE(c.Connect(&error)) << error << "\n" << d.Log();
+  ASSERT_EQ(c.transport(), protocol::Transport::kUdp);
+  PollFor(c, 2.0);
+  const uint64_t decoded = c.frames_decoded();
+  EXPECT_GT(decoded, 60u);  // ~108 at 60 Hz with 10% loss; loose for a loaded machine
+  EXPECT_EQ(c.decode_failures(), 0u) << c.last_error();
+  EXPECT_GT(proxy.down_stats().lost, 0u);
+
+  // A 1 s outage: frames stop, then come back (keyframes: nothing acknowledged in the window).
+  proxy.StartOutage(1'000'000'000);
+  PollFor(c, 0.9);
+  const uint64_t during = c.frames_decoded();
+  EXPECT_LE(during - decoded, 15u);  // what was in flight
+  PollFor(c, 0.1);
+  const auto back = Clock::now();
+  uint32_t newest_before = c.entities().front()->frames.newest_tick();
+  while (c.entities().front()->frames.newest_tick() == newest_before &&
+         Clock::now() - back < std::chrono::seconds(2)) {
+    c.Poll(5);
+  }
+  const double recovery_ms = std::chrono::duration<double, std::milli>(Clock::now() - back).count();
+  std::printf("[udp loopback] first frame %.1f ms after the outage (link RTT 40 ms)\n", recovery_ms);
+  EXPECT_LT(recovery_ms, 500.0);
+  PollFor(c, 0.5);
+  EXPECT_EQ(c.decode_failures(), 0u) << c.last_error();
+  EXPECT_EQ(c.udp_stats().rejected, 0u);
+}
+
+TEST(UdpLoopback, WatchDefaultsToUdpAndKeepsItsJsonShape) {
+  testing::DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "10s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  const std::string cmd = (testing::BinaryDir() / "server" / "posecast").string() + " watch 127.0.0.1:" +
+                          std::to_string(port) + " --seconds 2 --json";
+  for (const char* extra : {"", " --transport tcp"}) {
+    FILE* pipe = ::popen((cmd + extra).c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string out;
+    char buffer[4096];
+    size_t n;
+    while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
+    ASSERT_EQ(::pclose(pipe), 0) << out;
+    const nlohmann::json j = nlohmann::json::parse(out);
+    EXPECT_EQ(j["transport"], *extra ? "tcp" : "udp") << out;
+    ASSERT_EQ(j["entities"].size(), 1u) << out;
+    const auto& e = j["entities"][0];
+    EXPECT_GT(e["frames"].get<int>(), 60);
+    EXPECT_GT(e["bytes_per_joint_per_tick"].get<double>(), 0.0);
+    for (const char* key : {"id", "rig", "joints", "frames", "frames_per_s", "gaps",
+                            "bytes_per_joint_per_tick", "latency_ms"}) {
+      EXPECT_TRUE(e.contains(key)) << key;
+    }
+    std::printf("[watch%s] %s\n", extra, out.c_str());
+  }
+}
+
+}  // namespace
+}  // namespace posecast

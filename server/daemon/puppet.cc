@@ -378,8 +378,15 @@ std::unique_ptr<Puppet> Puppet::Create(const DaemonConfig& config, Engine& engin
       gmtime_r(&t, &tm);
       char stamp[32];
       std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &tm);
-      const std::filesystem::path file = options.take_dir / (e.id + "-" + stamp + ".take");
-      bound->take = TakeWriter::Open(file, ce->def->rig->skeleton.num_slots(), &error);
+      // A restart within the same second gets "-2", "-3", ... (Open never overwrites).
+      for (int n = 1; n <= 100 && bound->take == nullptr; ++n) {
+        std::string suffix;
+        if (n > 1) suffix.append("-").append(std::to_string(n));
+        const std::filesystem::path file =
+            options.take_dir / (e.id + "-" + stamp + suffix + ".take");
+        if (std::filesystem::exists(file, ec)) continue;
+        bound->take = TakeWriter::Open(file, ce->def->rig->skeleton.num_slots(), &error);
+      }
       if (bound->take == nullptr) {
         problems->push_back(error);
         continue;

@@ -5,6 +5,7 @@
 
 #include "server/input/hid_descriptor.h"
 #include "server/input/hid_report_decoder.h"
+#include "server/input/sony_bt_decoder.h"
 
 namespace posecast::input {
 namespace {
@@ -120,6 +121,10 @@ std::unique_ptr<ReportDecoder> MakeDecoder(const DeviceInfo& device,
     }
   } else {
     error = "no report descriptor";
+  }
+  if (hid != nullptr && IsSonyPad(device.vendor_id, device.product_id)) {
+    // Full Bluetooth reports (0x11 / 0x31) decode like the simple 0x01 (sony_bt_decoder.h).
+    return std::make_unique<SonyBluetoothDecoder>(std::move(hid), device.product_id == 0x0ce6);
   }
   if (IsSwitchPro(device.vendor_id, device.product_id)) {
     error.clear();

@@ -23,3 +23,6 @@ posecast_add_test(input_live_test
 if(TARGET posecast AND TARGET posecastd)
   add_dependencies(input_live_test posecast posecastd)
 endif()
+posecast_add_test(input_sony_bt_test
+  SOURCES sony_bt_test.cc
+  LIBS posecast::input)

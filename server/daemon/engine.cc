@@ -1178,14 +1178,20 @@ EngineSnapshot Engine::Snapshot() {
 }
 
 int FindTargetSlot(const graph::GraphDef& def, std::string_view name) {
-  (void)def;
-  (void)name;  // wired once the graph declares target slots (issue 5, helper "ik")
+  // Same lookup as GraphInstance::FindTarget, on the shared definition (the I/O thread has no
+  // instance to ask).
+  for (size_t i = 0; i < def.target_slots.size(); ++i) {
+    if (def.target_slots[i] == name) return static_cast<int>(i);
+  }
   return -1;
 }
 
 void Engine::ApplyTargetCommand(Entity& e, const Command& c) {
-  (void)e;
-  (void)c;  // wired once GraphInstance::SetTarget lands
+  if (c.kind == Command::Kind::kSetTarget) {
+    e.instance->SetTarget(c.param, c.target, c.weight);
+  } else {
+    e.instance->ClearTarget(c.param);
+  }
 }
 
 const graph::GraphInstance* Engine::instance(uint32_t id) const {

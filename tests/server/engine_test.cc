@@ -596,3 +596,39 @@ TEST(Engine, StructuralChangesEventsAndStateCapturesDoNotAllocateOnTheTickThread
 
 }  // namespace
 }  // namespace posecast::daemon
+
+namespace posecast::daemon {
+namespace {
+
+TEST(Engine, IkTargetChangesThePoseAndClearingRestoresIt) {
+  Fixture f, g;
+  const graph::GraphDef& def = *f.engine->catalog()->entities.front().def;
+  const int look = FindTargetSlot(def, "look");
+  ASSERT_GE(look, 0) << "the default graph declares a look target";
+  EXPECT_EQ(FindTargetSlot(def, "nope"), -1);
+  for (int t = 0; t < 5; ++t) {
+    f.engine->RunTick(t, 1);
+    g.engine->RunTick(t, 1);
+  }
+  EXPECT_EQ(f.engine->instance(f.demo)->FindTarget("look"), look);
+  Command set;
+  set.kind = Command::Kind::kSetTarget;
+  set.entity_id = f.demo;
+  set.param = look;
+  set.target = glm::vec3(1.5f, 1.6f, 0.3f);  // off to the side, head height
+  f.engine->Push(set);
+  f.engine->RunTick(5, 1);
+  g.engine->RunTick(5, 1);
+  EXPECT_NE(f.engine->instance(f.demo)->PoseHash(), g.engine->instance(g.demo)->PoseHash());
+  Command clear = set;
+  clear.kind = Command::Kind::kClearTarget;
+  f.engine->Push(clear);
+  for (int t = 6; t < 40; ++t) {
+    f.engine->RunTick(t, 1);
+    g.engine->RunTick(t, 1);
+  }
+  EXPECT_EQ(f.engine->instance(f.demo)->PoseHash(), g.engine->instance(g.demo)->PoseHash());
+}
+
+}  // namespace
+}  // namespace posecast::daemon

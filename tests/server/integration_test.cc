@@ -8,7 +8,10 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -18,6 +21,7 @@
 #include "client/lib/client.h"
 #include "daemon_process.h"
 #include "protocol/asset_rig.h"
+#include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 
 namespace posecast {
@@ -408,6 +412,350 @@ TEST(DaemonIntegration, ForPrintsTickStatisticsAndExitsZero) {
   EXPECT_EQ(d.Wait(), 0);
   EXPECT_TRUE(d.HasLine("tick statistics: ticks=")) << d.Log();
   EXPECT_TRUE(d.HasLine("controller token: "));
+}
+
+}  // namespace
+}  // namespace posecast
+
+namespace posecast {
+namespace {
+
+// A minimal protocol peer over a raw socket (the client library has no entity-control calls):
+// Hello, requests answered by request_id, and a record of every frame and event it receives.
+class RawPeer {
+ public:
+  RawPeer(uint16_t port, protocol::Role role, const std::string& token) : fd_(RawConnect(port)) {
+    protocol::Hello hello;
+    hello.role = role;
+    hello.token = token;
+    hello.client_name = "raw_peer";
+    Send(hello);
+    ok_ = WaitFor(protocol::MessageType::kHelloAnswer, 5000);
+  }
+  ~RawPeer() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  bool ok() const { return ok_; }
+  template <class M>
+  void Send(const M& m) {
+    SendAll(fd_, protocol::EncodeMessage(m));
+  }
+  // Sends a request and returns the answer's type ("" on timeout); *error_text gets an Error's
+  // code name and text.
+  template <class M>
+  protocol::MessageType Request(M m, std::string* error_text, uint32_t* created = nullptr) {
+    m.request_id = ++next_request_;
+    Send(m);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (std::chrono::steady_clock::now() < end) {
+      protocol::MessageView view;
+      if (!Next(&view, 100)) continue;
+      if (view.type == protocol::MessageType::kOk) {
+        protocol::Ok ok;
+        if (protocol::DecodeMessage(view, ok) == protocol::WireError::kNone && ok.request_id == m.request_id) return view.type;
+      } else if (view.type == protocol::MessageType::kError) {
+        protocol::Error e;
+        if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone && e.request_id == m.request_id) {
+          *error_text = std::string(protocol::ToString(e.code)) + ": " + e.text;
+          return view.type;
+        }
+      } else if (view.type == protocol::MessageType::kEntityCreated) {
+        protocol::EntityCreated c;
+        if (protocol::DecodeMessage(view, c) == protocol::WireError::kNone && c.request_id == m.request_id) {
+          if (created != nullptr) *created = c.entity_id;
+          return view.type;
+        }
+      } else if (view.type == protocol::MessageType::kEntityList || view.type == protocol::MessageType::kPoseAnswer) {
+        last_answer_.assign(view.payload.begin(), view.payload.end());
+        last_answer_type_ = view.type;
+        return view.type;
+      }
+    }
+    return protocol::MessageType::kHello;  // timeout marker
+  }
+  // Reads for `ms`, recording frames (entity ids per tick) and events.
+  void Pump(int ms) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+    while (std::chrono::steady_clock::now() < end) {
+      protocol::MessageView view;
+      Next(&view, 20);
+    }
+  }
+  bool WaitFor(protocol::MessageType type, int ms) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
+    while (std::chrono::steady_clock::now() < end) {
+      protocol::MessageView view;
+      if (Next(&view, 50) && view.type == type) return true;
+    }
+    return false;
+  }
+  std::map<uint32_t, std::vector<uint32_t>> frame_entities;  // tick -> entity ids in its frame
+  std::vector<protocol::Event> events;
+  std::vector<uint8_t> last_answer_;
+  protocol::MessageType last_answer_type_ = protocol::MessageType::kHello;
+
+ private:
+  // One message (recorded if it is a frame or events); false when none arrived in time.
+  bool Next(protocol::MessageView* view, int timeout_ms) {
+    while (true) {
+      size_t consumed = 0;
+      protocol::WireError error = protocol::WireError::kNone;
+      const auto status = protocol::ParseStreamMessage(std::span<const uint8_t>(buffer_).subspan(0, used_),
+                                                       protocol::kMaxMessageBytes, *view, consumed, error);
+      if (status == protocol::ParseStatus::kMalformed) return false;
+      if (status == protocol::ParseStatus::kComplete) {
+        current_.assign(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
+        std::memmove(buffer_.data(), buffer_.data() + consumed, used_ - consumed);
+        used_ -= consumed;
+        protocol::ReadMessage(current_, *view);
+        Record(*view);
+        return true;
+      }
+      if (buffer_.size() - used_ < 65536) buffer_.resize(buffer_.size() * 2);
+      timeval tv{0, timeout_ms * 1000};
+      ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+      const ssize_t n = ::recv(fd_, buffer_.data() + used_, buffer_.size() - used_, 0);
+      if (n <= 0) return false;
+      used_ += static_cast<size_t>(n);
+    }
+  }
+  void Record(const protocol::MessageView& view) {
+    if (view.type == protocol::MessageType::kPaletteFrame) {
+      protocol::FrameView frame;
+      if (protocol::ReadFrame(view.payload, frame) != protocol::WireError::kNone) return;
+      protocol::ByteReader reader(frame.blocks);
+      std::vector<uint32_t>& ids = frame_entities[frame.tick];
+      for (int b = 0; b < frame.block_count; ++b) {
+        protocol::BlockHeader h;
+        if (!protocol::ReadBlockHeader(reader, h)) break;
+        ids.push_back(h.entity_id);
+      }
+    } else if (view.type == protocol::MessageType::kEvents) {
+      protocol::Events e;
+      if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone) {
+        events.insert(events.end(), e.events.begin(), e.events.end());
+      }
+    }
+  }
+  int fd_ = -1;
+  bool ok_ = false;
+  uint32_t next_request_ = 0;
+  std::vector<uint8_t> buffer_ = std::vector<uint8_t>(1 << 18);
+  size_t used_ = 0;
+  std::vector<uint8_t> current_;
+};
+
+bool FramesHold(const RawPeer& peer, uint32_t from_tick, uint32_t id) {
+  for (const auto& [tick, ids] : peer.frame_entities) {
+    if (tick < from_tick) continue;
+    if (std::find(ids.begin(), ids.end(), id) != ids.end()) return true;
+  }
+  return false;
+}
+
+std::vector<std::array<float, 12>> QueryPose(RawPeer& peer, uint32_t entity, uint32_t tick) {
+  protocol::PoseQuery q;
+  q.entity_id = entity;
+  q.tick = tick;
+  std::string error;
+  if (peer.Request(q, &error) != protocol::MessageType::kPoseAnswer) return {};
+  protocol::PoseAnswer a;
+  protocol::MessageView view{protocol::MessageType::kPoseAnswer, peer.last_answer_};
+  if (protocol::DecodeMessage(view, a) != protocol::WireError::kNone) return {};
+  return a.joint_world;
+}
+
+TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
+  const auto dir = TempDir("entities");
+  {
+    std::ofstream config(dir / "world.toml");
+    config << "controller_token = \"secret\"\n[limits]\nmax_entities = 5\n"
+              "[[entities]]\nid = \"a\"\n[[entities]]\nid = \"b\"\n"
+              "[[entities]]\nid = \"walker\"\nparams = { speed = 2.0 }\n";
+  }
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--config", (dir / "world.toml").string(), "--for", "20s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  RawPeer controller(port, protocol::Role::kController, "secret");
+  RawPeer viewer(port, protocol::Role::kViewer, "");
+  ASSERT_TRUE(controller.ok());
+  ASSERT_TRUE(viewer.ok());
+  std::string error;
+  protocol::Subscribe sub;
+  sub.encoding = 0;  // raw
+  ASSERT_EQ(viewer.Request(sub, &error), protocol::MessageType::kOk) << error;
+  viewer.Pump(300);
+
+  // Create: validated, then streamed to the every-entity subscription.
+  protocol::EntityCreate create;
+  create.name = "extra";
+  create.rig = "default";
+  create.graph = "default";
+  create.placement.translation[0] = 2.0f;
+  uint32_t extra = 0;
+  ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated) << error;
+  EXPECT_NE(extra, 0u);
+  EXPECT_EQ(controller.Request(create, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("duplicate_name"), std::string::npos) << error;
+  protocol::EntityCreate bad = create;
+  bad.name = "other";
+  bad.graph = "nope";
+  EXPECT_EQ(controller.Request(bad, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_graph"), std::string::npos) << error;
+  bad.graph = "default";
+  bad.rig = "nope";
+  EXPECT_EQ(controller.Request(bad, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_rig"), std::string::npos) << error;
+  bad.rig = "default";
+  uint32_t fifth = 0;
+  ASSERT_EQ(controller.Request(bad, &error, &fifth), protocol::MessageType::kEntityCreated) << error;
+  bad.name = "sixth";
+  EXPECT_EQ(controller.Request(bad, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("limit_exceeded"), std::string::npos) << error;
+  protocol::EntityListRequest list;
+  ASSERT_EQ(controller.Request(list, &error), protocol::MessageType::kEntityList);
+  {
+    protocol::EntityList l;
+    protocol::MessageView view{protocol::MessageType::kEntityList, controller.last_answer_};
+    ASSERT_EQ(protocol::DecodeMessage(view, l), protocol::WireError::kNone);
+    EXPECT_EQ(l.entities.size(), 5u);
+  }
+  viewer.Pump(500);
+  EXPECT_TRUE(FramesHold(viewer, 0, extra)) << "the every-entity subscription never got the new entity";
+
+  // Viewers are refused every control message; the session stays usable.
+  EXPECT_EQ(viewer.Request(create, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+  protocol::EntityDestroy destroy;
+  destroy.entity_id = extra;
+  EXPECT_EQ(viewer.Request(destroy, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+  protocol::SetJointOverride over;
+  over.entity_id = 1;
+  over.joint = "head";
+  const float s = std::sqrt(0.5f);
+  over.rotation[1] = s;
+  over.rotation[3] = s;
+  EXPECT_EQ(viewer.Request(over, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+  protocol::SetIkTarget ik;
+  ik.entity_id = 1;
+  ik.chain = "look";
+  EXPECT_EQ(viewer.Request(ik, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("not_authorized"), std::string::npos) << error;
+
+  // Destroy: answered Ok, gone from frames and lists; a second destroy is refused.
+  ASSERT_EQ(controller.Request(destroy, &error), protocol::MessageType::kOk) << error;
+  viewer.Pump(200);
+  const uint32_t after_destroy = viewer.frame_entities.empty() ? 0 : viewer.frame_entities.rbegin()->first + 1;
+  viewer.Pump(400);
+  EXPECT_FALSE(FramesHold(viewer, after_destroy, extra));
+  EXPECT_TRUE(FramesHold(viewer, after_destroy, fifth));
+  EXPECT_EQ(controller.Request(destroy, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_entity"), std::string::npos) << error;
+
+  // Twins a and b pose identically until a's head is overridden, then differ.
+  const uint32_t a = 1, b = 2;
+  ASSERT_FALSE(viewer.frame_entities.empty());
+  uint32_t tick = viewer.frame_entities.rbegin()->first;
+  EXPECT_EQ(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+  over.joint = "no_such_joint";
+  EXPECT_EQ(controller.Request(over, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_joint"), std::string::npos) << error;
+  over.joint = "head";
+  ASSERT_EQ(controller.Request(over, &error), protocol::MessageType::kOk) << error;
+  viewer.Pump(300);
+  tick = viewer.frame_entities.rbegin()->first;
+  const auto pa = QueryPose(controller, a, tick), pb = QueryPose(controller, b, tick);
+  ASSERT_FALSE(pa.empty());
+  EXPECT_NE(pa, pb);
+  // Clearing the override: a follows b again.
+  over.enabled = false;
+  ASSERT_EQ(controller.Request(over, &error), protocol::MessageType::kOk) << error;
+  viewer.Pump(300);
+  tick = viewer.frame_entities.rbegin()->first;
+  EXPECT_EQ(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+
+  // IK: the look target (world space) turns b's head away from a's; unknown chains are refused.
+  ik.chain = "nope";
+  ik.entity_id = b;
+  EXPECT_EQ(controller.Request(ik, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_joint"), std::string::npos) << error;
+  ik.chain = "look";
+  ik.target[0] = 1.5f;
+  ik.target[1] = 1.6f;
+  ik.target[2] = 0.3f;
+  ASSERT_EQ(controller.Request(ik, &error), protocol::MessageType::kOk) << error;
+  viewer.Pump(300);
+  tick = viewer.frame_entities.rbegin()->first;
+  EXPECT_NE(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+
+  // Events: the walker's footsteps reach the subscribed viewer as Events messages.
+  viewer.Pump(1500);
+  int footsteps = 0;
+  for (const protocol::Event& e : viewer.events) {
+    if (e.entity_id == 3 && e.kind == protocol::EventKind::kMarker && e.name.rfind("footstep_", 0) == 0) ++footsteps;
+  }
+  EXPECT_GE(footsteps, 2) << viewer.events.size() << " events";
+  d.Signal(SIGTERM);
+  EXPECT_EQ(d.Wait(), 0);
+}
+
+
+TEST(DaemonIntegration, CreatedEntitiesAndGraphStateSurviveARestart) {
+  const auto dir = TempDir("restart_graph");
+  const std::string state = (dir / "state").string();
+  uint32_t extra = 0;
+  {
+    DaemonProcess first({"--listen", "127.0.0.1:0", "--state-dir", state});
+    const uint16_t port = first.Port();
+    ASSERT_NE(port, 0) << first.Log();
+    RawPeer controller(port, protocol::Role::kController, first.Token());
+    ASSERT_TRUE(controller.ok());
+    protocol::EntityCreate create;
+    create.name = "extra";
+    create.graph = "default";  // rig left empty: the graph's
+    create.placement.translation[2] = -3.0f;
+    std::string error;
+    ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated) << error;
+    controller.Pump(300);
+    first.Signal(SIGTERM);
+    EXPECT_EQ(first.Wait(), 0);
+  }
+  std::string text;
+  {
+    std::ifstream in(dir / "state" / "state.json");
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    text = buffer.str();
+  }
+  EXPECT_NE(text.find("\"name\": \"extra\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"graph_state\": \"50434753"), std::string::npos) << text;  // "PCGS"
+  {
+    DaemonProcess second({"--listen", "127.0.0.1:0", "--state-dir", state, "--for", "2s"});
+    EXPECT_EQ(second.WaitFor("entity_restored id=" + std::to_string(extra) + " name="),
+              "extra graph=default graph_state=restored")
+        << second.Log();
+    EXPECT_EQ(second.Wait(), 0);
+  }
+  // A damaged graph state is logged and the entity starts fresh (the daemon still serves it).
+  {
+    std::ifstream in(dir / "state" / "state.json");
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    text = buffer.str();
+  }
+  const size_t at = text.find("\"graph_state\": \"50434753");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at + 16, 8, "deadbeef");  // the magic
+  {
+    std::ofstream out(dir / "state" / "state.json", std::ios::trunc);
+    out << text;
+  }
+  DaemonProcess third({"--listen", "127.0.0.1:0", "--state-dir", state, "--for", "2s"});
+  EXPECT_NE(third.WaitFor("graph_state_refused id="), "") << third.Log();
+  EXPECT_EQ(third.Wait(), 0);
+  EXPECT_TRUE(third.HasLine("graph_state=fresh")) << third.Log();
 }
 
 }  // namespace

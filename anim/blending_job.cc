@@ -191,33 +191,25 @@ bool BlendingJob::Run() const {
     const float one_minus_u = 1.0f - u;
     const Transform* first_pose = &PoseOf(*this, contributors[0].index, 0);
     const Transform* second_pose = &PoseOf(*this, contributors[1].index, 0);
-    SlerpBatch batch;
-    for (size_t chunk = 0; chunk < slots; chunk += SlerpBatch::kCapacity) {
-      const size_t chunk_end = std::min(slots, chunk + SlerpBatch::kCapacity);
-      batch.count = 0;
-      for (size_t slot = chunk; slot < chunk_end; ++slot) {
-        const Transform& first = first_pose[slot];
-        const Transform& second = second_pose[slot];
-        batch.Add(&first.rotation.x, &second.rotation.x, u);
-        // Computed before any store: output may alias an input pose.
-        const glm::vec3 translation = one_minus_u * first.translation + u * second.translation;
-        const glm::vec3 scale = one_minus_u * first.scale + u * second.scale;
-        Transform& out = output[slot];
-        out.translation = translation;
-        out.scale = scale;
-      }
-      batch.Run();
-      for (size_t slot = chunk; slot < chunk_end; ++slot) {
-        const int lane = static_cast<int>(slot - chunk);
-        Transform& out = output[slot];
-        out.rotation.x = batch.out[0][lane];
-        out.rotation.y = batch.out[1][lane];
-        out.rotation.z = batch.out[2][lane];
-        out.rotation.w = batch.out[3][lane];
-        for (const BlendLayer& additive : additive_layers) {
-          const float w = SlotWeight(additive, slot);
-          if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, out);
-        }
+    // Rotations go straight from the poses to SlerpFour, four slots at a time; a slot's
+    // rotation is read before its output is written (output may alias an input pose).
+    SlerpQueue slerps;
+    for (size_t slot = 0; slot < slots; ++slot) {
+      const Transform& first = first_pose[slot];
+      const Transform& second = second_pose[slot];
+      const glm::vec3 translation = one_minus_u * first.translation + u * second.translation;
+      const glm::vec3 scale = one_minus_u * first.scale + u * second.scale;
+      Transform& out = output[slot];
+      slerps.Add(&first.rotation.x, &second.rotation.x, u, &out.rotation.x);
+      out.translation = translation;
+      out.scale = scale;
+    }
+    slerps.Flush();
+    // Additive layers once every blended rotation is final.
+    for (const BlendLayer& additive : additive_layers) {
+      for (size_t slot = 0; slot < slots; ++slot) {
+        const float w = SlotWeight(additive, slot);
+        if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, output[slot]);
       }
     }
   } else {

@@ -151,6 +151,70 @@ inline glm::quat SlerpShortWay(const glm::quat& a, const glm::quat& b, float u) 
   return q;
 }
 
+// Four slerps read from and written to quaternions (x, y, z, w floats) wherever they live: loaded
+// and transposed into lanes, slerped, transposed back and stored. out[i] may be a[i] or b[i]
+// (every load happens before any store). Same results as SlerpShortWay, lane for lane; this
+// skips the staging copies SlerpBatch needs, which cost as much as the arithmetic for AoS poses.
+inline void SlerpFour(const float* const a[4], const float* const b[4], const float u[4],
+                      float* const out[4]) {
+#if defined(__SSE2__)
+  __m128 a0 = _mm_loadu_ps(a[0]), a1 = _mm_loadu_ps(a[1]), a2 = _mm_loadu_ps(a[2]),
+         a3 = _mm_loadu_ps(a[3]);
+  __m128 b0 = _mm_loadu_ps(b[0]), b1 = _mm_loadu_ps(b[1]), b2 = _mm_loadu_ps(b[2]),
+         b3 = _mm_loadu_ps(b[3]);
+  _MM_TRANSPOSE4_PS(a0, a1, a2, a3);
+  _MM_TRANSPOSE4_PS(b0, b1, b2, b3);
+  using slerp_detail::F4;
+  const F4 qa[4] = {{a0}, {a1}, {a2}, {a3}};
+  const F4 qb[4] = {{b0}, {b1}, {b2}, {b3}};
+  F4 r[4];
+  slerp_detail::SlerpLaneSkipNormalize(qa, qb, F4{_mm_loadu_ps(u)}, r);
+  _MM_TRANSPOSE4_PS(r[0].v, r[1].v, r[2].v, r[3].v);
+  for (int i = 0; i < 4; ++i) _mm_storeu_ps(out[i], r[i].v);
+#else
+  float r[4][4];
+  for (int i = 0; i < 4; ++i) slerp_detail::SlerpLane<float>(a[i], b[i], u[i], r[i]);
+  for (int i = 0; i < 4; ++i) {
+    for (int c = 0; c < 4; ++c) out[i][c] = r[i][c];
+  }
+#endif
+}
+
+// Collects slerps for SlerpFour four at a time. Flush() runs what is left (unused lanes slerp an
+// identity into a scratch quaternion).
+class SlerpQueue {
+ public:
+  void Add(const float* qa, const float* qb, float weight, float* target) {
+    a_[count_] = qa;
+    b_[count_] = qb;
+    u_[count_] = weight;
+    out_[count_] = target;
+    if (++count_ == 4) {
+      SlerpFour(a_, b_, u_, out_);
+      count_ = 0;
+    }
+  }
+  void Flush() {
+    if (count_ == 0) return;
+    for (int i = count_; i < 4; ++i) {
+      a_[i] = b_[i] = kIdentity;
+      u_[i] = 0.0f;
+      out_[i] = scratch_;
+    }
+    SlerpFour(a_, b_, u_, out_);
+    count_ = 0;
+  }
+
+ private:
+  static constexpr float kIdentity[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+  const float* a_[4];
+  const float* b_[4];
+  alignas(16) float u_[4];
+  float* out_[4];
+  float scratch_[4];
+  int count_ = 0;
+};
+
 // Many independent slerps at once, structure-of-arrays (x, y, z, w rows), for the per-tick
 // loops; four lanes at a time with SSE2. Same results as SlerpShortWay, lane for lane.
 struct SlerpBatch {

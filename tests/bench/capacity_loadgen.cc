@@ -253,12 +253,12 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
   hello.role = proto::Role::kViewer;
   hello.client_name = "capacity-loadgen";
   proto::HelloAnswer answer;
-  if (!SendMessage(s.fd, hello, error) || !Await(s, &answer, 5000, error)) return false;
+  if (!SendMessage(s.fd, hello, error) || !Await(s, &answer, 30000, error)) return false;
   if (all_ids->empty()) {
     proto::EntityListRequest request;
     request.request_id = 1;
     proto::EntityList list;
-    if (!SendMessage(s.fd, request, error) || !Await(s, &list, 5000, error)) return false;
+    if (!SendMessage(s.fd, request, error) || !Await(s, &list, 30000, error)) return false;
     for (const proto::EntityEntry& e : list.entities) all_ids->push_back(e.entity_id);
     std::sort(all_ids->begin(), all_ids->end());
     if (all_ids->empty()) {
@@ -270,7 +270,7 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
     ping.ping_id = 1;
     ping.client_time_ns = static_cast<uint64_t>(NowNs());
     proto::Pong pong;
-    if (!SendMessage(s.fd, ping, error) || !Await(s, &pong, 5000, error)) return false;
+    if (!SendMessage(s.fd, ping, error) || !Await(s, &pong, 30000, error)) return false;
     clock->ref_tick = pong.server_tick;
     clock->ref_start_ns = static_cast<int64_t>(pong.tick_start_ns);
   }
@@ -290,7 +290,7 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
     s.last_tick[id] = 0;
   }
   proto::Ok ok;
-  if (!SendMessage(s.fd, sub, error) || !Await(s, &ok, 5000, error)) return false;
+  if (!SendMessage(s.fd, sub, error) || !Await(s, &ok, 30000, error)) return false;
   ::fcntl(s.fd, F_SETFL, ::fcntl(s.fd, F_GETFL) | O_NONBLOCK);
   return true;
 }

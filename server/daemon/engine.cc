@@ -156,8 +156,13 @@ bool ToGraphValue(const graph::ParamSignature& param, const protocol::ParamValue
     case ValueType::kTrigger:
       *error = "'" + param.name + "' is a trigger: fire it instead of setting it";
       return false;
-    default:
-      break;  // types added later (vec3, issue 5) are mapped by their owners
+    case ValueType::kVec3:
+      if (in.type != ParamType::kVec3 || !finite(in.f[0]) || !finite(in.f[1]) || !finite(in.f[2])) break;
+      v.x = in.f[0];
+      v.y = in.f[1];
+      v.z = in.f[2];
+      *out = v;
+      return true;
   }
   *error = "value does not fit parameter '" + param.name + "' of type " +
            std::string(graph::ToString(param.type));

@@ -296,6 +296,35 @@ TEST(Bindings, JointOverrideSetWhileConnectedClearedOnDisconnect) {
   EXPECT_FALSE(rig.instance.has_joint_override(head));
 }
 
+// Two axes drive the default graph's look-at target slot: the head turns away from the pose of an
+// instance without the binding, and the two stick directions turn it differently.
+TEST(Bindings, TargetBindingDrivesTheLookAtSlot) {
+  const char* text = "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\ntarget = \"look\"\n"
+                     "origin = [0.0, 1.6, 2.0]\noffset = [1.5, 0.5]\ndeadzone = 0.0\n";
+  int head = -1;
+  const auto& names = DefaultGraph()->rig->skeleton.names;
+  for (size_t s = 0; s < names.size(); ++s) {
+    if (names[s] == "head") head = static_cast<int>(s);
+  }
+  ASSERT_GE(head, 0);
+  auto head_after = [&](float rightx) {
+    Rig rig(text);
+    input::PadSnapshot p = Pad();
+    p.pad.axes[static_cast<size_t>(input::PadAxis::kRightX)] = rightx;
+    for (int i = 0; i < 30; ++i) {
+      rig.Apply(p);
+      rig.instance.Tick();
+    }
+    return rig.instance.local_pose()[static_cast<size_t>(head)].rotation;
+  };
+  graph::GraphInstance plain(DefaultGraph());
+  for (int i = 0; i < 30; ++i) plain.Tick();
+  const glm::quat free = plain.local_pose()[static_cast<size_t>(head)].rotation;
+  const glm::quat right = head_after(1.0f), left = head_after(-1.0f);
+  EXPECT_GT(glm::degrees(glm::angle(glm::inverse(free) * right)), 5.0f);
+  EXPECT_GT(glm::degrees(glm::angle(glm::inverse(left) * right)), 10.0f);
+}
+
 TEST(Bindings, ApplyingDoesNotAllocate) {
   Rig rig("[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\nsmoothing = 0.1\n"
           "[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"

@@ -73,8 +73,7 @@ bool ChainIkJob::Run() const {
   for (int k = 0; k < n; ++k) {
     if (!warm_start.empty()) {
       const glm::quat c = glm::normalize(warm_start[k]);
-      parent_delta =
-          glm::normalize(parent_delta * rotation[k] * c * glm::conjugate(rotation[k]));
+      parent_delta = glm::normalize(parent_delta * rotation[k] * c * glm::conjugate(rotation[k]));
     }
     delta[k] = parent_delta;
   }

@@ -1,10 +1,9 @@
 // Iterative IK for chains of any length (spine, tail, arm with clavicle): damped least squares.
 #pragma once
 
-#include <span>
-
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
+#include <span>
 
 namespace posecast::anim {
 
@@ -12,9 +11,9 @@ namespace posecast::anim {
 inline constexpr int kMaxChainIkJoints = 16;
 
 struct ChainIkResult {
-  int iterations = 0;   // solver iterations run (0: already there, straightened or weight 0)
-  float error = 0.0f;   // distance end -> target after the solve (before weighting)
-  bool reached = false;  // error <= tolerance * chain length
+  int iterations = 0;        // solver iterations run (0: already there, straightened or weight 0)
+  float error = 0.0f;        // distance end -> target after the solve (before weighting)
+  bool reached = false;      // error <= tolerance * chain length
   bool unreachable = false;  // target at or beyond the chain length: the chain was straightened
 };
 
@@ -54,8 +53,8 @@ struct ChainIkJob {
   float weight = 1.0f;
 
   std::span<glm::quat> corrections;
-  std::span<glm::quat> solution;      // optional
-  ChainIkResult* result = nullptr;    // optional
+  std::span<glm::quat> solution;    // optional
+  ChainIkResult* result = nullptr;  // optional
 
   bool Validate() const;
   bool Run() const;

@@ -45,9 +45,10 @@ bool Loader::ReadPointSource(const toml::node& n, const std::string& where, bool
   }
   const toml::table* t = n.as_table();
   if (t == nullptr) {
-    problems_.Add(where, allow_slot ? "must be a table { slot, param, joint, offset, plane } or "
-                                      "[x, y, z]"
-                                    : "must be a table { param, joint, offset, plane } or [x, y, z]");
+    problems_.Add(where, allow_slot
+                             ? "must be a table { slot, param, joint, offset, plane } or "
+                               "[x, y, z]"
+                             : "must be a table { param, joint, offset, plane } or [x, y, z]");
     return false;
   }
   if (allow_slot) {
@@ -202,8 +203,7 @@ void Loader::ReadIkNode(const toml::table& t, const std::string& where, IkNodeDe
     if (mid >= 0 && end >= 0 && (end == mid || !IsAncestor(mid, end))) {
       problems_.Add(Join(where, "end"), "must be below mid in the hierarchy");
     }
-    ik.joints = {static_cast<int16_t>(start), static_cast<int16_t>(mid),
-                 static_cast<int16_t>(end)};
+    ik.joints = {static_cast<int16_t>(start), static_cast<int16_t>(mid), static_cast<int16_t>(end)};
     if (auto soften = ReadNumber(t, "soften", where, problems_, false, 0.0, 1.0)) {
       if (!(*soften > 0.0))
         problems_.Add(Join(where, "soften"), "must be in (0, 1]");
@@ -224,8 +224,8 @@ void Loader::ReadIkNode(const toml::table& t, const std::string& where, IkNodeDe
       }
     }
     if (auto angle = ReadNumber(t, "max_angle_degrees", where, problems_, false, 0.0, 180.0)) {
-      ik.max_angle = std::min(static_cast<float>(*angle * (3.14159265358979323846 / 180.0)),
-                              glm::pi<float>());
+      ik.max_angle =
+          std::min(static_cast<float>(*angle * (3.14159265358979323846 / 180.0)), glm::pi<float>());
     }
   } else {
     const int start = joint("start"), end = joint("end");
@@ -277,7 +277,8 @@ void Loader::ReadIkNode(const toml::table& t, const std::string& where, IkNodeDe
       if (it == slots.end()) slots.push_back(slot);
     }
   } else {
-    problems_.Add(Join(where, "target"), "missing (a table { slot, param, joint, offset } or [x, y, z])");
+    problems_.Add(Join(where, "target"),
+                  "missing (a table { slot, param, joint, offset } or [x, y, z])");
   }
   // Weight: a number in [0, 1] or a float expression (as for layers).
   ik.weight.SetConstant(1.0f);
@@ -290,8 +291,8 @@ void Loader::ReadIkNode(const toml::table& t, const std::string& where, IkNodeDe
     } else if (const auto* s = weight->as_string()) {
       if (CompileExpression(s->get(), Join(where, "weight"), ik.weight) &&
           ik.weight.type() != ValueType::kFloat && ik.weight.type() != ValueType::kInt) {
-        problems_.Add(Join(where, "weight"), "must be a float expression, got " +
-                                                 std::string(ToString(ik.weight.type())));
+        problems_.Add(Join(where, "weight"),
+                      "must be a float expression, got " + std::string(ToString(ik.weight.type())));
       }
     } else {
       problems_.Add(Join(where, "weight"), "must be a number in [0, 1] or an expression");

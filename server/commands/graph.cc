@@ -60,6 +60,7 @@ struct InputLine {
   int64_t tick = 0;
   int line = 0;
   nlohmann::json set;
+  nlohmann::json target;  // IK target slots: name -> [x, y, z], [x, y, z, weight] or null (clear)
   std::vector<std::string> fire;
 };
 
@@ -90,6 +91,10 @@ bool ReadInputs(const std::string& path, std::vector<InputLine>* inputs) {
       if (!j["set"].is_object()) return fail("\"set\" must be an object");
       input.set = j["set"];
     }
+    if (j.contains("target")) {
+      if (!j["target"].is_object()) return fail("\"target\" must be an object");
+      input.target = j["target"];
+    }
     if (j.contains("fire")) {
       if (!j["fire"].is_array()) return fail("\"fire\" must be an array of trigger names");
       for (const auto& name : j["fire"]) {
@@ -98,7 +103,9 @@ bool ReadInputs(const std::string& path, std::vector<InputLine>* inputs) {
       }
     }
     for (const auto& [key, value] : j.items()) {
-      if (key != "tick" && key != "set" && key != "fire") return fail("unknown key");
+      if (key != "tick" && key != "set" && key != "fire" && key != "target") {
+        return fail("unknown key");
+      }
     }
     inputs->push_back(std::move(input));
   }
@@ -184,6 +191,28 @@ void ApplyInput(const InputLine& input, graph::GraphInstance& instance) {
     if (instance.Fire(def.FindParam(name)) != graph::SetStatus::kOk) {
       warn(name, "not a trigger, ignored");
     }
+  }
+  for (const auto& [name, value] : input.target.items()) {
+    const int slot = instance.FindTarget(name);
+    if (slot < 0) {
+      warn(name, "unknown IK target slot, ignored");
+      continue;
+    }
+    if (value.is_null()) {
+      instance.ClearTarget(slot);
+      continue;
+    }
+    bool typed = value.is_array() && (value.size() == 3 || value.size() == 4);
+    for (size_t k = 0; typed && k < value.size(); ++k) typed = value[k].is_number();
+    if (!typed) {
+      warn(name, "target must be [x, y, z], [x, y, z, weight] or null, ignored");
+      continue;
+    }
+    const glm::vec3 point(value[0].get<float>(), value[1].get<float>(), value[2].get<float>());
+    const float weight = value.size() == 4 ? value[3].get<float>() : 1.0f;
+    const graph::SetStatus status = instance.SetTarget(slot, point, weight);
+    if (status == graph::SetStatus::kClamped) warn(name, "target or weight clamped");
+    if (status == graph::SetStatus::kWrongType) warn(name, "target not finite, ignored");
   }
 }
 

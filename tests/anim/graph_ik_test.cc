@@ -5,8 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -15,6 +19,7 @@
 #include "anim/graph/graph_rig.h"
 #include "anim/local_to_model_job.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/test_support.h"
 
 namespace posecast::graph {
 namespace {
@@ -72,8 +77,8 @@ std::string DefaultWithoutIk() {
   return ik == std::string::npos ? text : text.substr(0, ik + 1);
 }
 
-std::shared_ptr<const GraphDef> Load(std::string_view extra, std::vector<std::string>* problems =
-                                                                 nullptr) {
+std::shared_ptr<const GraphDef> Load(std::string_view extra,
+                                     std::vector<std::string>* problems = nullptr) {
   const std::string text = DefaultWithoutIk() + std::string(extra);
   LoadResult r = LoadGraphWithRig(text, "ik.graph.toml", ".", "");
   if (problems != nullptr) *problems = r.problems;
@@ -234,9 +239,9 @@ TEST(GraphIk, LookAtRespectsItsAngleLimit) {
     const float moved = std::acos(std::clamp(glm::dot(turned, original), -1.0f, 1.0f));
     EXPECT_LE(moved, limit + 1e-3f) << t;
     if (angle <= limit - 2e-2f) {
-      EXPECT_TRUE(a.ik_report(2).reached) << t << " moved " << moved << " active "
-                                           << a.ik_report(2).active << " w "
-                                           << a.ik_report(2).weight;
+      EXPECT_TRUE(a.ik_report(2).reached)
+          << t << " moved " << moved << " active " << a.ik_report(2).active << " w "
+          << a.ik_report(2).weight;
     } else if (angle >= limit + 2e-2f) {
       EXPECT_FALSE(a.ik_report(2).reached) << t;
       EXPECT_NEAR(moved, limit, 1e-3f) << t;  // turned as far as allowed
@@ -435,12 +440,14 @@ TEST(GraphIk, LoaderReportsProblemsWithTheirPlace) {
          "ik.graph.toml: ik[0].kind: unknown kind 'spline'");
   expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"skull\"\ntarget = [0, 1, 0]\n",
          "ik[0].joint: unknown joint 'skull'");
-  expect("[[ik]]\nname = \"a\"\nkind = \"two_bone\"\nstart = \"hand_l\"\nmid = \"lowerarm_l\"\n"
-         "end = \"upperarm_l\"\ntarget = [0, 1, 0]\n",
-         "ik[0].mid: must be below start");
-  expect("[[ik]]\nname = \"a\"\nkind = \"chain\"\nstart = \"hand_l\"\nend = \"head\"\n"
-         "target = [0, 1, 0]\n",
-         "ik[0].end: must be below start");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"two_bone\"\nstart = \"hand_l\"\nmid = \"lowerarm_l\"\n"
+      "end = \"upperarm_l\"\ntarget = [0, 1, 0]\n",
+      "ik[0].mid: must be below start");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"chain\"\nstart = \"hand_l\"\nend = \"head\"\n"
+      "target = [0, 1, 0]\n",
+      "ik[0].end: must be below start");
   expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\n", "ik[0].target: missing");
   expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { param = \"speed\" }\n",
          "ik[0].target.param: 'speed' is float, a target needs a vec3 or vec2 parameter");
@@ -448,28 +455,35 @@ TEST(GraphIk, LoaderReportsProblemsWithTheirPlace) {
          "ik[0].target.param: unknown parameter 'nope'");
   expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = [0, 1]\n",
          "ik[0].target: must be [x, y, z]");
-  expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
-         "pole = [0, 0, 1]\n",
-         "ik[0].pole: unknown key");
-  expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
-         "max_angle_degrees = 200\n",
-         "ik[0].max_angle_degrees: out of range [0, 180]");
-  expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
-         "weight = \"speed > 1\"\n",
-         "ik[0].weight: must be a float expression, got bool");
-  expect("[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
-         "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"neck\"\ntarget = { slot = \"s\" }\n",
-         "ik[1].name: duplicate IK node name 'a'");
-  expect("[[ik]]\nname = \"a\"\nkind = \"chain\"\nstart = \"pelvis\"\nend = \"head\"\n"
-         "target = { slot = \"s\" }\nmax_iterations = 0\n",
-         "ik[0].max_iterations: out of range [1, 256]");
-  expect("[params.v]\ntype = \"vec3\"\ndefault = [1, 2]\n"
-         "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { param = \"v\" }\n",
-         "params.v.default: must be [x, y, z]");
-  expect("[params.v]\ntype = \"vec3\"\n"
-         "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\n"
-         "target = { param = \"v\", plane = \"xy\" }\n",
-         "ik[0].target.plane: only for a vec2 parameter");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
+      "pole = [0, 0, 1]\n",
+      "ik[0].pole: unknown key");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
+      "max_angle_degrees = 200\n",
+      "ik[0].max_angle_degrees: out of range [0, 180]");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
+      "weight = \"speed > 1\"\n",
+      "ik[0].weight: must be a float expression, got bool");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { slot = \"s\" }\n"
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"neck\"\ntarget = { slot = \"s\" }\n",
+      "ik[1].name: duplicate IK node name 'a'");
+  expect(
+      "[[ik]]\nname = \"a\"\nkind = \"chain\"\nstart = \"pelvis\"\nend = \"head\"\n"
+      "target = { slot = \"s\" }\nmax_iterations = 0\n",
+      "ik[0].max_iterations: out of range [1, 256]");
+  expect(
+      "[params.v]\ntype = \"vec3\"\ndefault = [1, 2]\n"
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\ntarget = { param = \"v\" }\n",
+      "params.v.default: must be [x, y, z]");
+  expect(
+      "[params.v]\ntype = \"vec3\"\n"
+      "[[ik]]\nname = \"a\"\nkind = \"aim\"\njoint = \"head\"\n"
+      "target = { param = \"v\", plane = \"xy\" }\n",
+      "ik[0].target.plane: only for a vec2 parameter");
 }
 
 TEST(GraphIk, TicksNeverAllocate) {
@@ -486,6 +500,57 @@ TEST(GraphIk, TicksNeverAllocate) {
     a.Tick();
   }
   EXPECT_EQ(posecast::test::AllocationCount() - before, 0);
+}
+
+// --- the tool: `posecast graph run --inputs` sets target slots ---
+
+std::vector<std::string> RunTool(const std::string& args, int* status) {
+  const auto tool = posecast::testing::BinaryDir() / "server/posecast";
+  FILE* pipe = ::popen((tool.string() + " " + args + " 2>/dev/null").c_str(), "r");
+  std::vector<std::string> lines;
+  if (pipe == nullptr) return lines;
+  std::string out;
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) out.append(buffer, n);
+  const int raw = ::pclose(pipe);
+  *status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  std::istringstream in(out);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+TEST(GraphIk, ToolInputsSetTheDefaultLookSlotAndSnapshotsKeepIt) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("posecast_graph_ik_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto inputs = (dir / "inputs.jsonl").string();
+  std::ofstream(inputs) << "{\"tick\":5,\"target\":{\"look\":[0.8,1.7,1.0]}}\n"
+                           "{\"tick\":20,\"target\":{\"look\":[-0.8,1.2,1.0,0.5]}}\n"
+                           "{\"tick\":40,\"target\":{\"look\":null}}\n";
+  int status = -1;
+  const auto plain = RunTool("graph run default --ticks 60", &status);
+  ASSERT_EQ(status, 0);
+  const auto looking = RunTool("graph run default --ticks 60 --inputs " + inputs, &status);
+  ASSERT_EQ(status, 0);
+  ASSERT_EQ(looking.size(), 60u);
+  // Before tick 5 and after the slot is cleared (tick 40) the lines are the plain run's; in
+  // between the head turns, so the pose hashes differ.
+  for (int t = 0; t < 60; ++t) {
+    if (t < 5 || t >= 40) {
+      EXPECT_EQ(looking[t], plain[t]) << t;
+    } else {
+      EXPECT_NE(looking[t], plain[t]) << t;
+    }
+  }
+  for (int k : {10, 25}) {
+    const auto resumed = RunTool("graph run default --ticks 60 --inputs " + inputs +
+                                     " --snapshot-at " + std::to_string(k) + " --restore",
+                                 &status);
+    EXPECT_EQ(status, 0);
+    EXPECT_EQ(resumed, looking) << "--snapshot-at " << k;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 // --- vec3 parameters ---

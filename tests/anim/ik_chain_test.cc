@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
 #include <random>
 #include <string>
 #include <vector>
@@ -12,7 +13,6 @@
 #include "anim/chain_ik_job.h"
 #include "anim/graph/graph_rig.h"
 #include "anim/local_to_model_job.h"
-#include <glm/gtc/matrix_transform.hpp>
 
 namespace posecast::anim {
 namespace {
@@ -67,7 +67,7 @@ struct Solve {
 };
 
 Solve SolveChain(const Posed& pose, const std::vector<int>& chain, glm::vec3 target, int iterations,
-          const std::vector<glm::quat>* warm = nullptr, float weight = 1.0f) {
+                 const std::vector<glm::quat>* warm = nullptr, float weight = 1.0f) {
   std::vector<glm::mat4> joints;
   for (int j : chain) joints.push_back(pose.model[j]);
   Solve s;
@@ -89,7 +89,8 @@ Solve SolveChain(const Posed& pose, const std::vector<int>& chain, glm::vec3 tar
 float ChainLength(const Posed& pose, const std::vector<int>& chain) {
   float length = 0.0f;
   for (size_t k = 0; k + 1 < chain.size(); ++k) {
-    length += glm::length(glm::vec3(pose.model[chain[k + 1]][3]) - glm::vec3(pose.model[chain[k]][3]));
+    length +=
+        glm::length(glm::vec3(pose.model[chain[k + 1]][3]) - glm::vec3(pose.model[chain[k]][3]));
   }
   return length;
 }
@@ -151,20 +152,16 @@ void ExpectConverges(const std::string& start, const std::string& end, unsigned 
   ::testing::Test::RecordProperty(start + "_" + end + "_most_iterations", most);
 }
 
-TEST(ChainIk, ConvergesWithinItsCapsOnTheDefaultArm) {
-  ExpectConverges("clavicle_l", "hand_l", 1);
-}
+TEST(ChainIk, ConvergesWithinItsCapsOnTheDefaultArm) { ExpectConverges("clavicle_l", "hand_l", 1); }
 
-TEST(ChainIk, ConvergesWithinItsCapsOnTheDefaultSpine) {
-  ExpectConverges("pelvis", "head", 2);
-}
+TEST(ChainIk, ConvergesWithinItsCapsOnTheDefaultSpine) { ExpectConverges("pelvis", "head", 2); }
 
 TEST(ChainIk, PointsStraightAtUnreachableTargets) {
   const Skeleton& s = DefaultSkeleton();
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f), far(1.0f, 4.0f);
-  for (const auto& [start, end] : {std::pair<std::string, std::string>{"clavicle_r", "hand_r"},
-                                   {"pelvis", "head"}}) {
+  for (const auto& [start, end] :
+       {std::pair<std::string, std::string>{"clavicle_r", "hand_r"}, {"pelvis", "head"}}) {
     const std::vector<int> chain = ChainSlots(s, start, end);
     Posed rest;
     rest.local = s.rest_pose;
@@ -206,9 +203,11 @@ TEST(ChainIk, WarmStartFromThePreviousSolutionConvergesFaster) {
   int cold_total = 0, warm_total = 0;
   for (int t = 0; t < 60; ++t) {
     const float a = 0.05f * t;
-    const glm::vec3 target = head + glm::vec3(0.15f * std::sin(a), -0.1f + 0.05f * std::cos(a), 0.12f);
+    const glm::vec3 target =
+        head + glm::vec3(0.15f * std::sin(a), -0.1f + 0.05f * std::cos(a), 0.12f);
     const Solve cold = SolveChain(rest, chain, target, kCap);
-    const Solve warm = SolveChain(rest, chain, target, kCap, previous.empty() ? nullptr : &previous);
+    const Solve warm =
+        SolveChain(rest, chain, target, kCap, previous.empty() ? nullptr : &previous);
     ASSERT_TRUE(cold.ok && warm.ok);
     EXPECT_TRUE(cold.result.reached && warm.result.reached) << t;
     cold_total += cold.result.iterations;

@@ -10,3 +10,6 @@ posecast_add_test(ik_chain_test SOURCES ik_chain_test.cc LIBS posecast_graph)
 # Graph IK nodes ([[ik]]), target slots, vec3 parameters; counts operator new for the tick test.
 posecast_add_test(graph_ik_test SOURCES graph_ik_test.cc LIBS posecast_graph)
 target_link_libraries(graph_ik_test PRIVATE posecast_alloc_counter)
+if(TARGET posecast)
+  add_dependencies(graph_ik_test posecast)  # one test runs build/server/posecast graph run
+endif()

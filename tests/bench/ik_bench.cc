@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <string>
-
 #include <vector>
 
 #include "anim/aim_ik_job.h"
@@ -179,8 +178,7 @@ target = { slot = "t" }
 
 void GraphNode(benchmark::State& state, int kind) {
   const auto loaded = graph::LoadGraphWithRig(
-      std::string(graph::DefaultGraphToml()) + std::string(kNodes[kind]), "ik.graph.toml", ".",
-      "");
+      std::string(graph::DefaultGraphToml()) + std::string(kNodes[kind]), "ik.graph.toml", ".", "");
   graph::GraphInstance instance(loaded.graph);
   instance.SetFloat(loaded.graph->FindParam("speed"), 1.4f);
   const bool active = state.range(0) != 0;

@@ -34,12 +34,13 @@ smoke=0
 posecastd=""
 loadgen=""
 only=""
+transport=tcp
 
 usage() {
   cat >&2 <<EOF
 usage: $0 [--build DIR] [--posecastd BIN] [--loadgen BIN] [--shared DIR] [--viewers V]
           [--per-viewer E] [--seconds S] [--warmup S] [--budget-ms MS] [--start N] [--max N]
-          [--resolution N] [--only N] [--out FILE.json] [--smoke]
+          [--resolution N] [--only N] [--transport tcp|udp] [--out FILE.json] [--smoke]
 EOF
   exit 2
 }
@@ -60,6 +61,7 @@ while [ $# -gt 0 ]; do
     --max) max="$2"; shift 2 ;;
     --resolution) resolution="$2"; shift 2 ;;
     --only) only="$2"; shift 2 ;;
+    --transport) transport="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --smoke) smoke=1; shift ;;
     *) usage ;;
@@ -133,7 +135,7 @@ trial() {
   fi
   local before after result rc=0
   before="$(loadavg)"
-  result="$("$loadgen" --port "$port" --metrics-port "$mport" --daemon-pid "$daemon_pid" --viewers "$viewers" \
+  result="$("$loadgen" --port "$port" --metrics-port "$mport" --daemon-pid "$daemon_pid" --transport "$transport" --viewers "$viewers" \
     --entities-per-viewer "$per_viewer" --seconds "$seconds" --warmup "$warmup")" || rc=$?
   after="$(loadavg)"
   kill -INT "$daemon_pid" 2>/dev/null || true
@@ -172,7 +174,7 @@ run() {  # N -> sets last_p99, appends to results, prints a table row
 }
 
 echo "capacity.sh: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load $(loadavg)" >&2
-echo "capacity.sh: viewers=$viewers per_viewer=$per_viewer seconds=$seconds warmup=$warmup budget=${budget_ms}ms" >&2
+echo "capacity.sh: transport=$transport viewers=$viewers per_viewer=$per_viewer seconds=$seconds warmup=$warmup budget=${budget_ms}ms" >&2
 load_start="$(loadavg)"
 best=0
 worst=""
@@ -205,7 +207,7 @@ else
 fi
 load_end="$(loadavg)"
 
-summary="{\"capacity_entities\":$best,\"first_failing\":${worst:-null},\"budget_ms\":$budget_ms,\"tick_rate_hz\":60,\"viewers\":$viewers,\"entities_per_viewer\":$per_viewer,\"seconds\":$seconds,\"warmup\":$warmup,\"cores\":$(nproc),\"loadavg_start\":\"$load_start\",\"loadavg_end\":\"$load_end\",\"trials\":[$(IFS=,; echo "${results[*]}")]}"
+summary="{\"capacity_entities\":$best,\"first_failing\":${worst:-null},\"budget_ms\":$budget_ms,\"tick_rate_hz\":60,\"viewers\":$viewers,\"entities_per_viewer\":$per_viewer,\"transport\":\"$transport\",\"seconds\":$seconds,\"warmup\":$warmup,\"cores\":$(nproc),\"loadavg_start\":\"$load_start\",\"loadavg_end\":\"$load_end\",\"trials\":[$(IFS=,; echo "${results[*]}")]}"
 echo "$summary"
 [ -z "$out" ] || echo "$summary" >"$out"
 echo "capacity.sh: capacity $best Fox entities (p99 tick < ${budget_ms} ms; first failing: ${worst:-none up to $max}); load $load_start -> $load_end" >&2

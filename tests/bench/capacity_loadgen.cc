@@ -14,7 +14,12 @@
 //
 //   capacity_loadgen --port P [--host 127.0.0.1] [--viewers 100] [--entities-per-viewer 100]
 //                    [--seconds 30] [--warmup 3] [--encoding compact|raw] [--metrics-port M]
-//                    [--daemon-pid PID]
+//                    [--daemon-pid PID] [--transport tcp|udp]
+//
+// --transport udp streams frames over UDP (PROTOCOL.md §8): each session binds a UDP socket with
+// the HelloAnswer cookie, proves its address with a frame_ack carrying the bind_ack token, then
+// subscribes with transport udp; acks (at most 64 per datagram) and 250 ms keep-alives go back
+// as frame_ack datagrams. Split pieces are counted but not acknowledged (not reassembled).
 //
 // With --metrics-port it also reads the daemon's /metrics (HTTP on the same host) when counting
 // starts and when it ends, and reports the tick duration quantiles (the daemon's window of recent
@@ -46,6 +51,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "protocol/datagram.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 #include "protocol/messages.h"
@@ -72,6 +78,7 @@ struct Options {
   proto::Encoding encoding = proto::Encoding::kCompact;
   uint16_t metrics_port = 0;
   int daemon_pid = 0;  // for its CPU time (/proc/PID/stat), 0: not read
+  bool udp = false;
 };
 
 // Latency histogram: 10 µs bins up to 200 ms, the last bin collects everything beyond.
@@ -112,11 +119,20 @@ struct Session {
   std::vector<uint8_t> ack_bytes;
   proto::FrameAck ack;
   bool closed = false;
+  // UDP stream (--transport udp).
+  int udp_fd = -1;
+  uint64_t session_id = 0;
+  proto::UdpCookie address_token{};
+  uint16_t tx_sequence = 0;
+  proto::SequenceWindow rx_window;
+  int64_t last_udp_send_ns = 0;
+  proto::DatagramFrameAck udp_ack;
 };
 
 struct Totals {
   uint64_t frames = 0, blocks = 0, compact_blocks = 0, keyframes = 0, bytes = 0, acks = 0;
-  uint64_t gaps = 0, bad_messages = 0, closed_sessions = 0, ack_overflows = 0;
+  uint64_t gaps = 0, bad_messages = 0, closed_sessions = 0, ack_overflows = 0, pieces = 0;
+  uint64_t datagrams = 0;
   Histogram latency;
 };
 
@@ -241,6 +257,97 @@ int Connect(const Options& o, std::string* error) {
   return fd;
 }
 
+// A UDP socket connected to the daemon's UDP port (the kernel then drops other sources).
+int OpenUdp(const Options& o, uint16_t port, std::string* error) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  const std::string service = std::to_string(port);
+  if (const int rc = ::getaddrinfo(o.host.c_str(), service.c_str(), &hints, &res); rc != 0) {
+    *error = std::string("resolve ") + o.host + ": " + gai_strerror(rc);
+    return -1;
+  }
+  int fd = -1;
+  for (addrinfo* a = res; a != nullptr && fd < 0; a = a->ai_next) {
+    fd = ::socket(a->ai_family, a->ai_socktype | SOCK_NONBLOCK, a->ai_protocol);
+    if (fd >= 0 && ::connect(fd, a->ai_addr, a->ai_addrlen) != 0) {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  ::freeaddrinfo(res);
+  if (fd < 0) *error = "cannot open a UDP socket to the daemon";
+  const int buffer = 4 << 20;  // a tick's datagrams for 100 entities arrive in one burst
+  if (fd >= 0) ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &buffer, sizeof(buffer));
+  return fd;
+}
+
+// Sends `acks` as frame_ack datagrams of at most 64 (one empty one when there are none: the
+// keep-alive and address proof).
+void SendUdpAcks(Session& s, std::span<const proto::FrameAckEntry> acks) {
+  size_t at = 0;
+  do {
+    const size_t n = std::min(proto::kMaxDatagramAcks, acks.size() - at);
+    s.udp_ack.cookie = s.address_token;
+    s.udp_ack.acks.assign(acks.begin() + static_cast<long>(at), acks.begin() + static_cast<long>(at + n));
+    std::array<uint8_t, proto::kDatagramHeaderBytes + 18 + 8 * proto::kMaxDatagramAcks> out{};
+    proto::DatagramHeader h;
+    h.type = proto::DatagramType::kFrameAck;
+    h.sequence = s.tx_sequence++;
+    h.ack = s.rx_window.newest();
+    h.ack_bits = s.rx_window.ack_bits();
+    const size_t size =
+        proto::WriteFrameAck(s.udp_ack, std::span<uint8_t>(out).subspan(proto::kDatagramHeaderBytes));
+    if (size == 0 || !proto::WriteDatagramHeader(h, out)) return;
+    ::send(s.udp_fd, out.data(), proto::kDatagramHeaderBytes + size, MSG_DONTWAIT);
+    at += n;
+  } while (at < acks.size());
+  s.last_udp_send_ns = NowNs();
+}
+
+// Bind (resent every 100 ms) until the bind_ack, then the address proof.
+bool BindUdp(const Options& o, Session& s, const proto::HelloAnswer& answer, std::string* error) {
+  if (answer.udp_port == 0) {
+    *error = "the daemon offers no UDP stream (HelloAnswer.udp_port = 0)";
+    return false;
+  }
+  s.udp_fd = OpenUdp(o, answer.udp_port, error);
+  if (s.udp_fd < 0) return false;
+  s.session_id = answer.session_id;
+  const int64_t deadline = NowNs() + 5'000'000'000;
+  while (NowNs() < deadline) {
+    std::array<uint8_t, proto::kMinBindBytes> out{};
+    proto::DatagramHeader h;
+    h.type = proto::DatagramType::kBind;
+    h.sequence = s.tx_sequence++;
+    const proto::DatagramBind bind{answer.session_id, answer.udp_cookie};
+    const size_t n = proto::WriteBind(bind, std::span<uint8_t>(out).subspan(proto::kDatagramHeaderBytes));
+    if (n == 0 || !proto::WriteDatagramHeader(h, out)) break;
+    ::send(s.udp_fd, out.data(), proto::kDatagramHeaderBytes + n, MSG_DONTWAIT);
+    pollfd p{s.udp_fd, POLLIN, 0};
+    if (::poll(&p, 1, 100) <= 0) continue;
+    std::array<uint8_t, proto::kMaxDatagramBytes> in{};
+    const ssize_t got = ::recv(s.udp_fd, in.data(), in.size(), MSG_DONTWAIT);
+    if (got <= 0) continue;
+    proto::DatagramHeader rh;
+    std::span<const uint8_t> payload;
+    proto::DatagramBindAck ack;
+    if (proto::ReadDatagram(std::span<const uint8_t>(in.data(), static_cast<size_t>(got)), rh,
+                            payload) != WireError::kNone ||
+        rh.type != proto::DatagramType::kBindAck ||
+        proto::ReadBindAck(payload, ack) != WireError::kNone || ack.session_id != s.session_id) {
+      continue;
+    }
+    s.rx_window.Accept(rh.sequence);
+    s.address_token = ack.address_token;
+    SendUdpAcks(s, {});
+    return true;
+  }
+  *error = "no bind_ack from the daemon's UDP port";
+  return false;
+}
+
 // Hello, (first session) entity list and tick clock, subscribe to `ids`.
 bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClock* clock,
            int index, std::string* error) {
@@ -254,6 +361,7 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
   hello.client_name = "capacity-loadgen";
   proto::HelloAnswer answer;
   if (!SendMessage(s.fd, hello, error) || !Await(s, &answer, 30000, error)) return false;
+  if (o.udp && !BindUdp(o, s, answer, error)) return false;
   if (all_ids->empty()) {
     proto::EntityListRequest request;
     request.request_id = 1;
@@ -282,7 +390,7 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
   sub.request_id = 2;
   sub.encoding = static_cast<uint8_t>(o.encoding);
   sub.rate_divisor = 1;
-  sub.transport = proto::Transport::kTcp;
+  sub.transport = o.udp ? proto::Transport::kUdp : proto::Transport::kTcp;
   const size_t first = (static_cast<size_t>(index) * count) % n;
   for (size_t k = 0; k < count; ++k) {
     const uint32_t id = (*all_ids)[(first + k) % n];
@@ -305,10 +413,10 @@ void FlushOut(Session& s) {
 }
 
 // One PaletteFrame: count blocks, note gaps, acknowledge compact blocks.
-void OnFrame(Session& s, const proto::MessageView& view, size_t framed_bytes, int64_t read_ns,
+void OnFrame(Session& s, std::span<const uint8_t> body, size_t framed_bytes, int64_t read_ns,
              const TickClock& clock, bool counting, Totals& t) {
   proto::FrameView frame;
-  if (proto::ReadFrame(view.payload, frame) != WireError::kNone) {
+  if (proto::ReadFrame(body, frame) != WireError::kNone) {
     ++t.bad_messages;
     return;
   }
@@ -322,6 +430,10 @@ void OnFrame(Session& s, const proto::MessageView& view, size_t framed_bytes, in
       break;
     }
     ++blocks;
+    if (header.piece) {  // UDP only: parts of one entity's block, not reassembled here
+      if (counting) ++t.pieces;
+      continue;
+    }
     auto it = s.last_tick.find(header.entity_id);
     if (it != s.last_tick.end()) {
       const uint32_t seen = it->second;
@@ -346,7 +458,12 @@ void OnFrame(Session& s, const proto::MessageView& view, size_t framed_bytes, in
     t.bytes += framed_bytes;
     t.latency.Add(read_ns - clock.Start(frame.tick), static_cast<uint64_t>(blocks));
   }
-  if (!s.ack.acks.empty()) {
+  if (s.udp_fd >= 0) {
+    if (!s.ack.acks.empty()) {
+      SendUdpAcks(s, s.ack.acks);
+      if (counting) t.acks += s.ack.acks.size();
+    }
+  } else if (!s.ack.acks.empty()) {
     size_t written = 0;
     if (proto::EncodeMessage(s.ack, s.ack_bytes, written) == WireError::kNone) {
       s.out.insert(s.out.end(), s.ack_bytes.begin(), s.ack_bytes.begin() + written);
@@ -386,7 +503,7 @@ void OnReadable(Session& s, const TickClock& clock, bool counting, Totals& t) {
         break;
       }
       if (view.type == proto::MessageType::kPaletteFrame) {
-        OnFrame(s, view, consumed, read_ns, clock, counting, t);
+        OnFrame(s, view.payload, consumed, read_ns, clock, counting, t);
       }
       begin += consumed;
     }
@@ -455,6 +572,26 @@ double ProcessCpuSeconds(int pid) {
   return static_cast<double>(utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
 }
 
+void OnUdpReadable(Session& s, const TickClock& clock, bool counting, Totals& t) {
+  std::array<uint8_t, proto::kMaxDatagramBytes + 1> in;
+  while (true) {
+    const ssize_t n = ::recv(s.udp_fd, in.data(), in.size(), MSG_DONTWAIT);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    const int64_t read_ns = NowNs();
+    proto::DatagramHeader h;
+    std::span<const uint8_t> payload;
+    if (proto::ReadDatagram(std::span<const uint8_t>(in.data(), static_cast<size_t>(n)), h,
+                            payload) != WireError::kNone ||
+        h.type != proto::DatagramType::kFrame || !s.rx_window.Accept(h.sequence)) {
+      if (counting) ++t.bad_messages;
+      continue;
+    }
+    if (counting) ++t.datagrams;
+    OnFrame(s, payload, static_cast<size_t>(n), read_ns, clock, counting, t);
+  }
+}
+
 double CpuSeconds() {
   rusage u{};
   ::getrusage(RUSAGE_SELF, &u);
@@ -466,7 +603,7 @@ int Usage(const char* problem) {
   std::fprintf(stderr,
                "capacity_loadgen: %s\nusage: capacity_loadgen --port P [--host H] [--viewers 100] "
                "[--entities-per-viewer 100] [--seconds 30] [--warmup 3] [--encoding compact|raw]\n"
-               "       [--metrics-port M] [--daemon-pid PID]\n",
+               "       [--metrics-port M] [--daemon-pid PID] [--transport tcp|udp]\n",
                problem);
   return 2;
 }
@@ -484,6 +621,8 @@ int main(int argc, char** argv) {
     const bool numeric = end != v.c_str() && *end == '\0' && number >= 0 && number <= 1e6;
     if (a == "--host") {
       o.host = v;
+    } else if (a == "--transport" && (v == "tcp" || v == "udp")) {
+      o.udp = v == "udp";
     } else if (a == "--encoding" && (v == "compact" || v == "raw")) {
       o.encoding = v == "raw" ? proto::Encoding::kRaw : proto::Encoding::kCompact;
     } else if (!numeric) {
@@ -528,6 +667,10 @@ int main(int argc, char** argv) {
     ev.events = EPOLLIN;
     ev.data.u64 = i;
     ::epoll_ctl(ep, EPOLL_CTL_ADD, sessions[i]->fd, &ev);
+    if (sessions[i]->udp_fd >= 0) {
+      ev.data.u64 = i | (uint64_t{1} << 32);
+      ::epoll_ctl(ep, EPOLL_CTL_ADD, sessions[i]->udp_fd, &ev);
+    }
   }
   Totals totals;
   const int64_t count_start = NowNs() + static_cast<int64_t>(o.warmup * 1e9);
@@ -547,9 +690,20 @@ int main(int argc, char** argv) {
     }
     const int wait_ms = static_cast<int>(std::min<int64_t>(100, (end - now) / 1'000'000 + 1));
     const int n = ::epoll_wait(ep, events.data(), static_cast<int>(events.size()), wait_ms);
+    if (o.udp) {  // keep-alives: a UDP session silent for 3 s gets no frames
+      const int64_t t = NowNs();
+      for (auto& s : sessions) {
+        if (t - s->last_udp_send_ns > 250'000'000) SendUdpAcks(*s, {});
+      }
+    }
     for (int k = 0; k < n; ++k) {
-      Session& s = *sessions[events[static_cast<size_t>(k)].data.u64];
+      const uint64_t key = events[static_cast<size_t>(k)].data.u64;
+      Session& s = *sessions[key & 0xffffffffu];
       if (s.closed) continue;
+      if ((key >> 32) != 0) {
+        OnUdpReadable(s, clock, counting, totals);
+        continue;
+      }
       OnReadable(s, clock, counting, totals);
       if (s.closed) {
         ++totals.closed_sessions;
@@ -568,7 +722,7 @@ int main(int argc, char** argv) {
   out["entities_served"] = ids.size();
   out["subscriptions"] = subscriptions;
   out["encoding"] = o.encoding == proto::Encoding::kRaw ? "raw" : "compact";
-  out["transport"] = "tcp";
+  out["transport"] = o.udp ? "udp" : "tcp";
   out["setup_seconds"] = setup_seconds;
   out["seconds"] = o.seconds;
   out["frames"] = totals.frames;
@@ -577,6 +731,8 @@ int main(int argc, char** argv) {
   out["expected_blocks_per_s"] =
       static_cast<double>(subscriptions) * 1e9 / static_cast<double>(clock.period_ns);
   out["keyframes"] = totals.keyframes;
+  out["pieces"] = totals.pieces;
+  if (o.udp) out["datagrams"] = totals.datagrams;
   out["gaps"] = totals.gaps;
   out["acks"] = totals.acks;
   out["bytes"] = totals.bytes;
@@ -624,7 +780,10 @@ int main(int argc, char** argv) {
     out["daemon"] = nullptr;
   }
   std::printf("%s\n", out.dump().c_str());
-  for (auto& s : sessions) ::close(s->fd);
+  for (auto& s : sessions) {
+    ::close(s->fd);
+    if (s->udp_fd >= 0) ::close(s->udp_fd);
+  }
   ::close(ep);
   return totals.closed_sessions == 0 ? 0 : 1;
 }

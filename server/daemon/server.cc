@@ -420,6 +420,9 @@ std::string Server::MetricsText() {
   metric("posecast_frames_sent_total", "counter", "Frames queued to subscribers.", c.frames_sent.load());
   metric("posecast_frames_dropped_total", "counter", "Queued frames overwritten because a client was slow.", c.frames_dropped.load());
   metric("posecast_keyframes_total", "counter", "Compact blocks sent without a baseline.", c.keyframes.load());
+  metric("posecast_events_sent_total", "counter", "Graph events sent in Events messages.", c.events_sent.load());
+  metric("posecast_events_dropped_total", "counter", "Graph events dropped (a client's event queue was full).", c.events_dropped.load());
+  metric("posecast_state_captures_skipped_total", "counter", "State captures skipped because the writer still held the previous one.", c.snapshots_skipped.load());
   metric("posecast_raw_fallbacks_total", "counter", "Compact blocks sent raw (pose not representable).", c.raw_fallbacks.load());
   metric("posecast_encode_errors_total", "counter", "Blocks that could not be encoded.", c.encode_errors.load());
   metric("posecast_decode_errors_total", "counter", "Client messages that failed to decode.", counters_.decode_errors.load());

@@ -864,10 +864,23 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
   if (slot == nullptr) return;
   const std::span<uint8_t> out(slot->data.data(), frame_bytes_bound_);
   if (sub.transport == protocol::Transport::kUdp) {
-    // Events are TCP messages: not carried in datagrams (yet), so dropped for UDP sessions.
-    counters_.events_dropped.fetch_add(sub.num_events, std::memory_order_relaxed);
-    sub.num_events = 0;
-    const size_t bytes = EncodeUdp(sub, tick, out);
+    size_t bytes = EncodeUdp(sub, tick, out);
+    // Events are TCP messages: they ride after the datagrams as a TCP record, which the network
+    // thread hands to the session's TCP connection (UdpCore::forward_tcp).
+    if (sub.num_events > 0) {
+      const size_t body_at = bytes + kUdpRecordHeaderBytes;
+      size_t n = 0;
+      if (body_at < out.size()) {
+        n = WriteEvents(sub, out.subspan(body_at, std::min(out.size() - body_at, kMaxUdpTcpRecordBytes)));
+      }
+      if (n > 0) {
+        MarkUdpTcpRecord(out, bytes, n);
+        bytes = body_at + n;
+      } else {
+        counters_.events_dropped.fetch_add(sub.num_events, std::memory_order_relaxed);
+        sub.num_events = 0;
+      }
+    }
     if (bytes == 0) {
       sub.outbox->Abandon(slot);
       return;

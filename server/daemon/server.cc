@@ -148,6 +148,10 @@ bool Server::Start() {
   log_.Printf("posecastd: listening on %s", bound.ToString().c_str());
   udp_ = std::make_unique<UdpTransport>(io_);
   udp_->set_clock([this] { return clock_.NowNs(); });
+  udp_->core().forward_tcp = [this](uint64_t id, std::span<const uint8_t> message) {
+    const auto it = sessions_.find(id);
+    if (it != sessions_.end()) it->second->SendMessageBytes(message);
+  };
   if (udp_->Open(endpoint.address(), listen_port_, &error)) {
     log_.Printf("posecastd: info udp_socket port=%u (frames for transport=udp subscriptions)", udp_->port());
   } else {

@@ -180,6 +180,14 @@ void Session::ReplyError(uint32_t request_id, ErrorCode code, const std::string&
   Reply(e);
 }
 
+void Session::SendMessageBytes(std::span<const uint8_t> message) {
+  if (stopped_ || closing_) return;
+  if (control_bytes_ + message.size() > server_.config().limits.send_queue_bytes) return;
+  control_bytes_ += message.size();
+  control_.emplace_back(message.begin(), message.end());
+  DoWrite();
+}
+
 void Session::KickWrite() {
   if (!stopped_ && subscribed_) DoWrite();
 }

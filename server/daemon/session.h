@@ -29,6 +29,9 @@ class Session : public std::enable_shared_from_this<Session> {
   void Fail(protocol::ErrorCode code, const std::string& text, const std::string& reason);
   // Starts a write if frames or replies are waiting (I/O thread).
   void KickWrite();
+  // Queues an already framed message (Events of a UDP subscription). Dropped, not fatal, when
+  // the control queue is over its byte limit (the caller may be iterating the UDP peers).
+  void SendMessageBytes(std::span<const uint8_t> message);
   bool stopped() const { return stopped_; }
   uint64_t id() const { return id_; }
   const std::string& peer() const { return peer_; }

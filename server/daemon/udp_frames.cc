@@ -120,16 +120,29 @@ size_t UdpFramePacker::Finish() {
   return pos_;
 }
 
-bool NextUdpRecord(std::span<uint8_t> slot, size_t& offset, std::span<uint8_t>& datagram) {
-  if (offset + kUdpRecordHeaderBytes > slot.size()) return false;
-  const size_t length = slot[offset] | (static_cast<size_t>(slot[offset + 1]) << 8);
-  if (length < protocol::kDatagramHeaderBytes || length > protocol::kMaxDatagramBytes ||
-      offset + kUdpRecordHeaderBytes + length > slot.size()) {
-    return false;
+void MarkUdpTcpRecord(std::span<uint8_t> out, size_t at, size_t bytes) {
+  const uint16_t length = static_cast<uint16_t>(kUdpRecordTcpBit | bytes);
+  out[at] = static_cast<uint8_t>(length & 0xFF);
+  out[at + 1] = static_cast<uint8_t>(length >> 8);
+}
+
+bool NextUdpRecord(std::span<uint8_t> slot, size_t& offset, std::span<uint8_t>& datagram,
+                   bool* tcp_message) {
+  while (true) {
+    if (offset + kUdpRecordHeaderBytes > slot.size()) return false;
+    const size_t raw = slot[offset] | (static_cast<size_t>(slot[offset + 1]) << 8);
+    const bool tcp = (raw & kUdpRecordTcpBit) != 0;
+    const size_t length = raw & kMaxUdpTcpRecordBytes;
+    if (offset + kUdpRecordHeaderBytes + length > slot.size()) return false;
+    if (!tcp && (length < protocol::kDatagramHeaderBytes || length > protocol::kMaxDatagramBytes)) {
+      return false;
+    }
+    datagram = slot.subspan(offset + kUdpRecordHeaderBytes, length);
+    offset += kUdpRecordHeaderBytes + length;
+    if (tcp && tcp_message == nullptr) continue;
+    if (tcp_message != nullptr) *tcp_message = tcp;
+    return true;
   }
-  datagram = slot.subspan(offset + kUdpRecordHeaderBytes, length);
-  offset += kUdpRecordHeaderBytes + length;
-  return true;
 }
 
 }  // namespace posecast::daemon

@@ -17,6 +17,10 @@
 namespace posecast::daemon {
 
 inline constexpr size_t kUdpRecordHeaderBytes = 2;  // u16 datagram length before each record
+// A record whose length has this bit set holds a TCP message for the session (its Events), which
+// the network thread hands to the session's TCP connection instead of the UDP socket.
+inline constexpr uint16_t kUdpRecordTcpBit = 0x8000;
+inline constexpr size_t kMaxUdpTcpRecordBytes = 0x7FFF;
 
 class UdpFramePacker {
  public:
@@ -47,7 +51,11 @@ class UdpFramePacker {
   int datagrams_ = 0, pieces_ = 0;
 };
 
+// Marks out[at, at + 2 + bytes) as a TCP-message record (the message at out[at + 2...]).
+void MarkUdpTcpRecord(std::span<uint8_t> out, size_t at, size_t bytes);
 // Walks the records of a slot written by UdpFramePacker; false at the end or on a bad record.
-bool NextUdpRecord(std::span<uint8_t> slot, size_t& offset, std::span<uint8_t>& datagram);
+// TCP-message records are returned with *tcp_message = true (skipped when it is null).
+bool NextUdpRecord(std::span<uint8_t> slot, size_t& offset, std::span<uint8_t>& datagram,
+                   bool* tcp_message = nullptr);
 
 }  // namespace posecast::daemon

@@ -288,15 +288,20 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
     if (peer.outbox == nullptr) continue;
     const bool live = peer.proven && now_ns - peer.last_heard_ns <= options_.silence_timeout_ns;
     while (Outbox::Slot* slot = peer.outbox->TakeOldest()) {
-      if (!live) {
-        counters_.frames_unsent.fetch_add(1, std::memory_order_relaxed);
-        peer.outbox->Release(slot);
-        continue;
-      }
       size_t offset = 0;
       std::span<uint8_t> datagram;
+      bool tcp = false;
+      bool unsent = false;
       const std::span<uint8_t> records(slot->data.data(), slot->size);
-      while (NextUdpRecord(records, offset, datagram)) {
+      while (NextUdpRecord(records, offset, datagram, &tcp)) {
+        if (tcp) {
+          if (forward_tcp) forward_tcp(id, datagram);
+          continue;
+        }
+        if (!live) {
+          unsent = true;
+          continue;
+        }
         protocol::DatagramHeader h;
         h.type = DatagramType::kFrame;
         h.sequence = peer.next_sequence++;
@@ -310,6 +315,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
           counters_.send_dropped.fetch_add(1, std::memory_order_relaxed);
         }
       }
+      if (unsent) counters_.frames_unsent.fetch_add(1, std::memory_order_relaxed);
       peer.outbox->Release(slot);
     }
   }

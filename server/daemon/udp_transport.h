@@ -20,6 +20,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <span>
@@ -87,8 +88,10 @@ class UdpCore {
   // One datagram received from `from` (answers, if any, through sink).
   void OnDatagram(const UdpEndpoint& from, std::span<const uint8_t> bytes, int64_t now_ns,
                   DatagramSink& sink);
-  // Sends every queued frame datagram of every session with a proven, live address.
+  // Sends every queued frame datagram of every session with a proven, live address, and hands
+  // TCP-message records (Events) to forward_tcp whatever the UDP state.
   void Flush(int64_t now_ns, DatagramSink& sink);
+  std::function<void(uint64_t session_id, std::span<const uint8_t> message)> forward_tcp;
 
   // Tests and metrics.
   bool IsProven(uint64_t session_id, UdpEndpoint* address = nullptr) const;

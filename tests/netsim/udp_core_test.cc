@@ -235,6 +235,34 @@ TEST_F(CoreFixture, ReplayedAndSpoofedDatagramsChangeNothing) {
   EXPECT_EQ(outbox->DrainAcks(drained), 1u);
 }
 
+TEST_F(CoreFixture, TcpRecordsGoToTheSessionsTcpSideEvenBeforeTheAddressIsProven) {
+  std::vector<std::pair<uint64_t, std::vector<uint8_t>>> forwarded;
+  core.forward_tcp = [&](uint64_t id, std::span<const uint8_t> m) { forwarded.push_back({id, {m.begin(), m.end()}}); };
+  auto publish = [&] {
+    Outbox::Slot* slot = outbox->Acquire(4096);
+    const size_t len = protocol::kDatagramHeaderBytes + 5;  // one empty frame datagram
+    slot->data[0] = static_cast<uint8_t>(len);
+    slot->data[1] = 0;
+    protocol::FrameBuilder(std::span<uint8_t>(slot->data).subspan(2 + protocol::kDatagramHeaderBytes, 5), 9).Finish();
+    const size_t at = 2 + len;
+    for (size_t i = 0; i < 7; ++i) slot->data[at + 2 + i] = static_cast<uint8_t>(0xE0 + i);  // "message"
+    MarkUdpTcpRecord(slot->data, at, 7);
+    outbox->Publish(slot, at + 2 + 7);
+  };
+  publish();
+  core.Flush(now, sink);  // not proven: the frame is not sent, the TCP message is forwarded
+  EXPECT_TRUE(sink.sent.empty());
+  ASSERT_EQ(forwarded.size(), 1u);
+  EXPECT_EQ(forwarded[0].first, 1u);
+  EXPECT_EQ(forwarded[0].second, (std::vector<uint8_t>{0xE0, 0xE1, 0xE2, 0xE3, 0xE4, 0xE5, 0xE6}));
+  Prove(Ep("127.0.0.1", 4000));
+  sink.sent.clear();
+  publish();
+  core.Flush(now, sink);
+  EXPECT_EQ(sink.sent.size(), 1u);  // only the datagram goes out over UDP
+  EXPECT_EQ(forwarded.size(), 2u);
+}
+
 TEST(UdpFramePacker, SplitsOversizedBlocksIntoPiecesThatCoverEveryJointWithin1200Bytes) {
   std::string error;
   const auto rig = LoadRigAsset("default", "default", &error);

@@ -209,6 +209,51 @@ TEST(GraphIk, WeightZeroChangesNothing) {
   }
 }
 
+TEST(GraphIk, TwoBoneNodeBendsTowardsItsPoleAndSoftensNearFullReach) {
+  for (const float side : {1.0f, -1.0f}) {
+    const std::string pole = side > 0 ? "[0.6, 1.2, 1.0]" : "[0.6, 1.2, -1.0]";
+    const auto g = Load(R"toml(
+[[ik]]
+name = "arm"
+kind = "two_bone"
+start = "upperarm_l"
+mid = "lowerarm_l"
+end = "hand_l"
+soften = 0.9
+target = { slot = "t" }
+pole = )toml" + pole + "\n");
+    ASSERT_NE(g, nullptr);
+    GraphInstance a(g);
+    a.Tick();
+    const glm::vec3 shoulder = Position(a, "upperarm_l");
+    const float reach =
+        Distance(a, "upperarm_l", "lowerarm_l") + Distance(a, "lowerarm_l", "hand_l");
+    // Reachable (inside the soft band): exact, elbow on the pole's side of shoulder -> target.
+    const glm::vec3 dir = glm::normalize(glm::vec3(0.6f, -0.5f, 0.1f));
+    const glm::vec3 target = shoulder + dir * (0.7f * reach);
+    a.SetTarget(0, target);
+    a.Tick();
+    EXPECT_LE(glm::length(Position(a, "hand_l") - target), 1e-4f * reach);
+    const glm::vec3 elbow = Position(a, "lowerarm_l") - shoulder;
+    const glm::vec3 elbow_off = elbow - dir * glm::dot(elbow, dir);
+    const glm::vec3 pole_point =
+        side > 0 ? glm::vec3(0.6f, 1.2f, 1.0f) : glm::vec3(0.6f, 1.2f, -1.0f);
+    const glm::vec3 pole_off = (pole_point - shoulder) - dir * glm::dot(pole_point - shoulder, dir);
+    EXPECT_GT(glm::dot(elbow_off, pole_off), 0.0f) << side;
+    // Past soften * reach the placed distance follows the soft curve and stays short of reach.
+    const float soft = 0.9f * reach, band = reach - soft;
+    const glm::vec3 far_target = shoulder + dir * (0.97f * reach);
+    a.SetTarget(0, far_target);
+    a.Tick();
+    // The idle clip moves the shoulder a little from tick to tick: distances from where it is now.
+    const glm::vec3 now = Position(a, "upperarm_l");
+    const float wanted = glm::length(far_target - now);
+    const float placed = glm::length(Position(a, "hand_l") - now);
+    EXPECT_NEAR(placed, soft + band * (1.0f - std::exp(-(wanted - soft) / band)), 1e-4f * reach);
+    EXPECT_LT(placed, wanted);
+  }
+}
+
 glm::vec3 HeadForward(const GraphInstance& i) {
   const glm::mat4 m = Models(i)[Slot(i.graph(), "head")];
   return glm::normalize(glm::vec3(m * glm::vec4(0, 0, 1, 0)));

@@ -203,14 +203,15 @@ else
       if passes "$last_p99"; then lo="$mid"; else hi="$mid"; fi
     done
     best="$lo"
+    worst="$hi"  # the smallest failing N found
   fi
 fi
 load_end="$(loadavg)"
 
-summary="{\"capacity_entities\":$best,\"first_failing\":${worst:-null},\"budget_ms\":$budget_ms,\"tick_rate_hz\":60,\"viewers\":$viewers,\"entities_per_viewer\":$per_viewer,\"transport\":\"$transport\",\"seconds\":$seconds,\"warmup\":$warmup,\"cores\":$(nproc),\"loadavg_start\":\"$load_start\",\"loadavg_end\":\"$load_end\",\"trials\":[$(IFS=,; echo "${results[*]}")]}"
+summary="{\"capacity_entities\":$best,\"smallest_failing\":${worst:-null},\"budget_ms\":$budget_ms,\"tick_rate_hz\":60,\"viewers\":$viewers,\"entities_per_viewer\":$per_viewer,\"transport\":\"$transport\",\"seconds\":$seconds,\"warmup\":$warmup,\"cores\":$(nproc),\"loadavg_start\":\"$load_start\",\"loadavg_end\":\"$load_end\",\"trials\":[$(IFS=,; echo "${results[*]}")]}"
 echo "$summary"
 [ -z "$out" ] || echo "$summary" >"$out"
-echo "capacity.sh: capacity $best Fox entities (p99 tick < ${budget_ms} ms; first failing: ${worst:-none up to $max}); load $load_start -> $load_end" >&2
+echo "capacity.sh: capacity $best Fox entities (p99 tick < ${budget_ms} ms; smallest failing: ${worst:-none up to $max}); load $load_start -> $load_end" >&2
 if [ "$smoke" = 1 ]; then
   # The smoke run checks the machinery, not the figure: frames flowed and every session lived.
   blocks="$(num_of "${results[0]}" blocks)"

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cinttypes>
 #include <cstring>
@@ -23,6 +24,11 @@ void AppendFloat(std::string& out, float v) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.9g", static_cast<double>(v));
   out += buffer;
+}
+void AppendInt(std::string& out, int64_t v) {
+  char buffer[24];
+  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof buffer, v);
+  out.append(buffer, static_cast<size_t>(end - buffer));
 }
 void AppendFloats(std::string& out, const float* v, size_t n) {
   out += '[';
@@ -147,55 +153,80 @@ void TakeWriter::Drain() {
     std::string& s = line_;
     s.clear();
     s += "{\"t\":";
-    s += std::to_string(r.tick);
+    AppendInt(s, r.tick);
     switch (r.type) {
       case Record::Type::kPad:
         s += ",\"pad\":{\"connected\":";
         s += r.pad.connected ? "true" : "false";
-        s += ",\"reports\":" + std::to_string(r.pad.reports) + ",\"axes\":";
+        s += ",\"reports\":";
+        AppendInt(s, static_cast<int64_t>(r.pad.reports));
+        s += ",\"axes\":";
         AppendFloats(s, r.pad.axes, 6);
-        s += ",\"buttons\":" + std::to_string(r.pad.buttons) + "}";
+        s += ",\"buttons\":";
+        AppendInt(s, r.pad.buttons);
+        s += "}";
         break;
       case Record::Type::kWrite: {
         const TakeWrite& w = r.write;
-        const std::string index = std::to_string(w.index);
         switch (w.kind) {
           case TakeWrite::Kind::kSet: {
-            s += ",\"set\":" + index + ",\"v\":";
+            s += ",\"set\":";
+            AppendInt(s, w.index);
+            s += ",\"v\":";
             const float xyz[3] = {w.value.x, w.value.y, w.value.z};
             AppendFloats(s, xyz, 3);
-            s += ",\"i\":" + std::to_string(w.value.i);
+            s += ",\"i\":";
+            AppendInt(s, w.value.i);
             break;
           }
-          case TakeWrite::Kind::kFire: s += ",\"fire\":" + index; break;
+          case TakeWrite::Kind::kFire:
+            s += ",\"fire\":";
+            AppendInt(s, w.index);
+            break;
           case TakeWrite::Kind::kJoint: {
-            s += ",\"joint\":" + index + ",\"q\":";
+            s += ",\"joint\":";
+            AppendInt(s, w.index);
+            s += ",\"q\":";
             const float q[4] = {w.joint.rotation.w, w.joint.rotation.x, w.joint.rotation.y,
                                 w.joint.rotation.z};
             AppendFloats(s, q, 4);
             s += ",\"tr\":";
             AppendFloats(s, &w.joint.translation.x, 3);
-            s += std::string(",\"has_tr\":") + (w.joint.has_translation ? "true" : "false");
-            s += std::string(",\"model\":") + (w.joint.model_space ? "true" : "false");
+            s += ",\"has_tr\":";
+            s += w.joint.has_translation ? "true" : "false";
+            s += ",\"model\":";
+            s += w.joint.model_space ? "true" : "false";
             s += ",\"w\":";
             AppendFloat(s, w.joint.weight);
             break;
           }
-          case TakeWrite::Kind::kClearJoint: s += ",\"clear_joint\":" + index; break;
+          case TakeWrite::Kind::kClearJoint:
+            s += ",\"clear_joint\":";
+            AppendInt(s, w.index);
+            break;
           case TakeWrite::Kind::kTarget:
-            s += ",\"target\":" + index + ",\"p\":";
+            s += ",\"target\":";
+            AppendInt(s, w.index);
+            s += ",\"p\":";
             AppendFloats(s, &w.target.x, 3);
             s += ",\"w\":";
             AppendFloat(s, w.weight);
             break;
-          case TakeWrite::Kind::kClearTarget: s += ",\"clear_target\":" + index; break;
+          case TakeWrite::Kind::kClearTarget:
+            s += ",\"clear_target\":";
+            AppendInt(s, w.index);
+            break;
         }
         break;
       }
       case Record::Type::kPose: {
         char hash[24];
         std::snprintf(hash, sizeof hash, "%016" PRIx64, r.hash);
-        s += ",\"adv\":" + std::to_string(r.advance) + ",\"hash\":\"" + hash + "\",\"pose\":[";
+        s += ",\"adv\":";
+        AppendInt(s, r.advance);
+        s += ",\"hash\":\"";
+        s += hash;
+        s += "\",\"pose\":[";
         const uint64_t pt = pose_tail_.load(std::memory_order_relaxed);
         const anim::Transform* p =
             poses_.data() + (pt % pose_capacity_) * static_cast<size_t>(num_slots_);

@@ -6,11 +6,18 @@
 
 #include <chrono>
 #include <cmath>
+#include <fstream>
+#include <thread>
+#include <unistd.h>
 
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_rig.h"
+#include "server/daemon/clock.h"
 #include "server/daemon/config.h"
+#include "server/daemon/engine.h"
 #include "server/daemon/puppet.h"
+#include "server/input/fake_source.h"
+#include "server/input/recordings.h"
 #include "server/input/replay_source.h"
 #include "tests/support/alloc_counter.h"
 #include "test_files.h"
@@ -342,6 +349,114 @@ TEST(Bindings, ApplyingDoesNotAllocate) {
     rig.Apply(p);
   }
   EXPECT_EQ(posecast::test::AllocationCount(), before);
+}
+
+// The whole tick with bindings and a take: the input hook reads the hub, smoothed bindings write
+// a parameter and a joint override every tick, the take records them and the poses, and the
+// writer thread formats and writes them, all without one allocation once the take has started.
+TEST(Bindings, TicksWithBindingsAndATakeDoNotAllocate) {
+  POSECAST_REQUIRE_SHARED("hid");
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("posecast_bind_alloc_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ManualClock clock{1'000'000'000};
+  EngineOptions options;
+  options.workers = 1;
+  Engine engine(clock, options, nullptr);
+  std::string error;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(engine.AddRig({"default", "default"}, &error)) << error;
+  ASSERT_TRUE(engine.AddGraph({"default", "default", "default"}, &problems));
+  const ConfigResult parsed = ParseConfig(R"(
+[[entities]]
+id = "demo"
+record = true
+[[entities.bindings]]
+axis = "leftx"
+param = "speed"
+smoothing = 2.0
+range = [-8.0, 8.0]
+deadzone = 0.0
+[[entities.bindings]]
+axes = ["leftx", "lefty"]
+joint = "head"
+smoothing = 2.0
+deadzone = 0.0
+)",
+                                          "alloc.toml", ".");
+  ASSERT_TRUE(parsed.config) << Joined(parsed.problems);
+  ASSERT_NE(engine.CreateEntity(parsed.config->entities[0], 0, &error), 0u) << error;
+
+  std::vector<uint8_t> descriptor;
+  ASSERT_TRUE(input::LoadDescriptorFile(
+      (testing::SharedDir() / "hid" / "xbox_series_bt_0b13.desc.hex").string(), descriptor,
+      error))
+      << error;
+  auto fake = std::make_unique<input::FakeDeviceSource>();
+  input::FakeDeviceSource* device = fake.get();
+  input::DeviceInfo info;
+  info.path = "fake:pad";
+  info.vendor_id = 0x045e;
+  info.product_id = 0x0b13;
+  device->Plug(info, descriptor);
+  std::vector<std::unique_ptr<input::DeviceSource>> sources;
+  sources.push_back(std::move(fake));
+  input::PadMappingSet pads;
+  ASSERT_TRUE(input::LoadPadMappings(input::DefaultPadsFile(), pads, error)) << error;
+  input::HubOptions hub_options;
+  hub_options.mappings = &pads;
+  hub_options.scan_interval_ms = 600000;  // one scan: enumeration allocates
+  hub_options.log = [](std::string_view) {};
+  input::InputHub hub(std::move(sources), hub_options);
+  PuppetOptions puppet_options;
+  puppet_options.take_dir = dir;
+  std::unique_ptr<Puppet> puppet = Puppet::Create(*parsed.config, engine, &hub, puppet_options,
+                                                  &problems);
+  ASSERT_NE(puppet, nullptr) << Joined(problems);
+  Puppet* pp = puppet.get();
+  engine.set_input_hook([pp](int64_t tick, int advance) { pp->OnInput(tick, advance); });
+  engine.set_evaluated_hook([pp](int64_t tick, int advance) { pp->OnEvaluated(tick, advance); });
+  engine.set_input_observer([pp](int64_t tick, const Command& c) { pp->OnCommand(tick, c); });
+  hub.Start();
+  for (int i = 0; i < 400 && !device->IsOpen(info.path); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_TRUE(device->IsOpen(info.path));
+  // A real report with the left stick pushed fully right (X = 0xffff).
+  ASSERT_TRUE(device->Send(info.path, {0x01, 0xff, 0xff, 0x5f, 0x80, 0xeb, 0x7f, 0x85, 0x80, 0x00,
+                                       0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00}));
+  input::PadSnapshot pad;
+  for (int i = 0; i < 400 && !(hub.Latest(0, pad) && pad.reports == 1); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(pad.reports, 1u);
+  ASSERT_GT(pad.pad.axes[0], 0.9f);
+  for (int t = 0; t < 20; ++t) engine.RunTick(t, 1);  // the take starts, rings and files warm
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const long before = posecast::test::AllocationCount();
+  for (int t = 20; t < 220; ++t) {
+    engine.RunTick(t, 1);
+    if (t % 20 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(30));  // writer runs
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const long during = posecast::test::AllocationCount() - before;
+  hub.Stop();
+  const std::vector<std::filesystem::path> files = puppet->take_files();
+  puppet.reset();  // closes the take
+  EXPECT_EQ(during, 0);
+  ASSERT_EQ(files.size(), 1u);
+  std::ifstream in(files[0]);
+  std::string line;
+  int sets = 0, joints = 0, poses = 0;
+  while (std::getline(in, line)) {
+    sets += line.find("\"set\":0") != std::string::npos;
+    joints += line.find("\"joint\":") != std::string::npos;
+    poses += line.find("\"pose\":") != std::string::npos;
+  }
+  EXPECT_GT(sets, 150);  // the smoothed stick moves the parameter every tick
+  EXPECT_GT(joints, 150);
+  EXPECT_EQ(poses, 220);
+  std::filesystem::remove_all(dir);
 }
 
 // The replay source delivers the recording's reports at their recorded offsets.

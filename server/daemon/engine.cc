@@ -10,6 +10,7 @@
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_loader.h"
 #include "protocol/frame.h"
+#include "server/daemon/block_cache.h"
 #include "server/daemon/udp_frames.h"
 
 namespace posecast::daemon {
@@ -53,6 +54,7 @@ struct Engine::Entity {
   glm::mat4 model{1.0f};
   protocol::PoseHistory quantized;
   bool quantized_ok = false;
+  mutable BlockCache blocks;  // this tick's compact blocks, shared by subscribers with equal baselines
   bool have_previous = false;
   uint32_t current_tick = 0, previous_tick = 0;
   std::vector<glm::mat4> scratch;
@@ -399,6 +401,9 @@ CreateResult Engine::Create(const EntityConfig& config, const CreateOptions& opt
   }
   const protocol::RigCodec& codec = e->rig->codec;
   e->quantized = protocol::PoseHistory(codec, 64);
+  // Compact blocks run ~2-10 bytes per joint; a larger one is simply encoded each time.
+  e->blocks = BlockCache(8, 64 + 16 * static_cast<size_t>(codec.num_joints() + 1) +
+                                4 * static_cast<size_t>(codec.num_morph_weights));
   e->scratch.resize(static_cast<size_t>(codec.num_joints()));
   e->morphs = e->rig->rig->skeleton.rest_morph_weights;
   e->history = std::make_shared<WorldHistory>(codec.num_joints(), options_.limits.history_ticks);
@@ -841,6 +846,18 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
   e.history->Record(tick, e.model, in.palette, e.rig->codec.binds);
 }
 
+namespace {
+BlockKey BlockKeyOf(uint32_t tick, const protocol::Baselines& base, uint32_t a, uint32_t b) {
+  BlockKey key;
+  key.tick = tick;
+  key.has_a = base.a != nullptr;
+  key.has_b = base.b != nullptr;
+  key.a = key.has_a ? a : 0;
+  key.b = key.has_b ? b : 0;
+  return key;
+}
+}  // namespace
+
 void Engine::Encode(Subscriber& sub, uint32_t tick) {
   const uint64_t dropped = sub.outbox->dropped();
   counters_.frames_dropped.fetch_add(dropped - sub.dropped_seen, std::memory_order_relaxed);
@@ -925,8 +942,8 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
       }
       const protocol::QuantizedPose* current = e.quantized.Find(tick);
       if (current != nullptr) {
-        err = protocol::WriteCompactBlock(e.rig->codec, e.id, *current, base, {},
-                                          frame->remaining(), written);
+        err = e.blocks.Write(e.rig->codec, e.id, *current, base, BlockKeyOf(tick, base, a, b),
+                             frame->remaining(), written);
       }
       if (err == WireError::kNone) {
         track.tracker.OnSent(tick);
@@ -1032,7 +1049,8 @@ size_t Engine::EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out)
         base.a = e.quantized.Find(a);
         base.b = has_b && base.a != nullptr ? e.quantized.Find(b) : nullptr;
       }
-      ok = packer.AddCompact(e.rig->codec, e.id, *current, base);
+      ok = packer.AddCompact(e.rig->codec, e.id, *current, base, &e.blocks,
+                             BlockKeyOf(tick, base, a, b));
       if (ok) {
         track.tracker.OnSent(tick);
         if (base.a == nullptr) counters_.keyframes.fetch_add(1, std::memory_order_relaxed);

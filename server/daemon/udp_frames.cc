@@ -102,8 +102,12 @@ bool UdpFramePacker::Add(int joints, WriteFn&& write) {
 
 bool UdpFramePacker::AddCompact(const protocol::RigCodec& rig, uint32_t entity_id,
                                 const protocol::QuantizedPose& current,
-                                protocol::Baselines baselines) {
+                                protocol::Baselines baselines, BlockCache* cache,
+                                const BlockKey& key) {
   return Add(rig.num_joints(), [&](JointRange range, std::span<uint8_t> out, size_t& written) {
+    if (cache != nullptr && range.first == 0 && range.count == 0) {
+      return cache->Write(rig, entity_id, current, baselines, key, out, written);
+    }
     return protocol::WriteCompactBlock(rig, entity_id, current, baselines, range, out, written);
   });
 }

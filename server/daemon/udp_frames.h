@@ -13,6 +13,7 @@
 #include "protocol/datagram.h"
 #include "protocol/frame.h"
 #include "protocol/palette_codec.h"
+#include "server/daemon/block_cache.h"
 
 namespace posecast::daemon {
 
@@ -28,8 +29,10 @@ class UdpFramePacker {
                  size_t max_datagram = protocol::kMaxDatagramBytes);
   // Adds one entity (whole block when it fits, else pieces). False when it cannot be written
   // (out of space, or a single joint does not fit a datagram); what was added stays valid.
+  // With a cache, a whole block comes from (or goes into) it; pieces are always encoded.
   bool AddCompact(const protocol::RigCodec& rig, uint32_t entity_id,
-                  const protocol::QuantizedPose& current, protocol::Baselines baselines);
+                  const protocol::QuantizedPose& current, protocol::Baselines baselines,
+                  BlockCache* cache = nullptr, const BlockKey& key = {});
   bool AddRaw(const protocol::RigCodec& rig, uint32_t entity_id, const protocol::PoseInput& in);
   // Closes the open datagram; returns the bytes of records written into `out`.
   size_t Finish();

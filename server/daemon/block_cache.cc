@@ -1,0 +1,42 @@
+#include "server/daemon/block_cache.h"
+
+#include <cstring>
+
+namespace posecast::daemon {
+
+using protocol::WireError;
+
+BlockCache::BlockCache(size_t entries, size_t max_block_bytes)
+    : entries_(entries), bytes_(entries * max_block_bytes), max_block_bytes_(max_block_bytes) {}
+
+WireError BlockCache::Write(const protocol::RigCodec& rig, uint32_t entity_id,
+                            const protocol::QuantizedPose& current, protocol::Baselines baselines,
+                            const BlockKey& key, std::span<uint8_t> out, size_t& written) {
+  for (size_t i = 0; i < entries_.size(); ++i) {
+    const Entry& entry = entries_[i];
+    if (!entry.valid || !(entry.key == key)) continue;
+    if (entry.size > out.size()) return WireError::kBufferFull;
+    std::memcpy(out.data(), bytes_.data() + i * max_block_bytes_, entry.size);
+    written = entry.size;
+    ++hits_;
+    return WireError::kNone;
+  }
+  ++misses_;
+  const WireError err =
+      protocol::WriteCompactBlock(rig, entity_id, current, baselines, {}, out, written);
+  if (err != WireError::kNone || entries_.empty() || written > max_block_bytes_) return err;
+  // Entries of older ticks are dead: reuse one of those first, else the round-robin victim.
+  size_t slot = entries_.size();
+  for (size_t i = 0; i < entries_.size() && slot == entries_.size(); ++i) {
+    if (!entries_[i].valid || entries_[i].key.tick != key.tick) slot = i;
+  }
+  if (slot == entries_.size()) {
+    slot = next_;
+    next_ = (next_ + 1) % entries_.size();
+  }
+  std::memcpy(bytes_.data() + slot * max_block_bytes_, out.data(), written);
+  entries_[slot] = Entry{key, static_cast<uint32_t>(written), true};
+  return WireError::kNone;
+}
+
+}  // namespace posecast::daemon

@@ -7,11 +7,10 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <string>
-#include <vector>
-
 #include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
@@ -270,7 +269,8 @@ int Export(const std::string& path, const std::string& out, std::string name) {
                    static_cast<long long>(j.value("t", int64_t{0})));
       return 1;
     }
-    const float t = static_cast<float>(static_cast<double>(j.value("t", int64_t{0}) - start) / rate);
+    const float t =
+        static_cast<float>(static_cast<double>(j.value("t", int64_t{0}) - start) / rate);
     if (!times.empty() && t <= times.back()) continue;  // times must increase
     times.push_back(t);
     for (int s = 0; s < slots; ++s) {
@@ -300,8 +300,10 @@ int Export(const std::string& path, const std::string& out, std::string name) {
   json roots = json::array();
   for (int s = 0; s < slots; ++s) {
     const int p = sk.parents[static_cast<size_t>(s)];
-    if (p >= 0) children[static_cast<size_t>(p)].push_back(s);
-    else roots.push_back(s);
+    if (p >= 0)
+      children[static_cast<size_t>(p)].push_back(s);
+    else
+      roots.push_back(s);
   }
   for (int s = 0; s < slots; ++s) {
     const anim::Transform& rest = sk.rest_pose[static_cast<size_t>(s)];
@@ -323,8 +325,9 @@ int Export(const std::string& path, const std::string& out, std::string name) {
     }
     json joints = json::array();
     for (int16_t slot : sk.joint_slots) joints.push_back(slot);
-    doc["skins"] = json::array(
-        {{{"joints", joints}, {"inverseBindMatrices", bin.Add(doc, ibm, "MAT4", sk.num_joints())}}});
+    doc["skins"] =
+        json::array({{{"joints", joints},
+                      {"inverseBindMatrices", bin.Add(doc, ibm, "MAT4", sk.num_joints())}}});
   }
   const int count = static_cast<int>(times.size());
   const int input = bin.Add(doc, times, "SCALAR", count, true);
@@ -334,8 +337,8 @@ int Export(const std::string& path, const std::string& out, std::string name) {
       const char* path;
       const std::vector<float>* values;
       const char* type;
-    } tracks[] = {{"translation", &tr[s], "VEC3"}, {"rotation", &rot[s], "VEC4"},
-                  {"scale", &sc[s], "VEC3"}};
+    } tracks[] = {
+        {"translation", &tr[s], "VEC3"}, {"rotation", &rot[s], "VEC4"}, {"scale", &sc[s], "VEC3"}};
     for (const auto& t : tracks) {
       const int output = bin.Add(doc, *t.values, t.type, count);
       samplers.push_back({{"input", input}, {"output", output}, {"interpolation", "LINEAR"}});
@@ -344,7 +347,8 @@ int Export(const std::string& path, const std::string& out, std::string name) {
     }
   }
   if (name.empty()) name = std::filesystem::path(path).stem().string();
-  doc["animations"] = json::array({{{"name", name}, {"samplers", samplers}, {"channels", channels}}});
+  doc["animations"] =
+      json::array({{{"name", name}, {"samplers", samplers}, {"channels", channels}}});
   doc["nodes"] = nodes;
   doc["scenes"] = json::array({{{"nodes", roots}}});
   doc["scene"] = 0;
@@ -381,8 +385,8 @@ int Export(const std::string& path, const std::string& out, std::string name) {
     std::fprintf(stderr, "posecast: cannot rename %s: %s\n", tmp.c_str(), ec.message().c_str());
     return 1;
   }
-  std::fprintf(stderr, "wrote %s: %d keys over %.3f s, %d nodes, %d joints%s\n", out.c_str(),
-               count, static_cast<double>(times.back() - times.front()), slots, sk.num_joints(),
+  std::fprintf(stderr, "wrote %s: %d keys over %.3f s, %d nodes, %d joints%s\n", out.c_str(), count,
+               static_cast<double>(times.back() - times.front()), slots, sk.num_joints(),
                take.truncated_lines > 0 ? " (the take's unfinished last line was skipped)" : "");
   return 0;
 }
@@ -396,9 +400,12 @@ int RunTake(Args args) {
   if (sub == "export") {
     std::string out, name;
     for (size_t i = 2; i < args.size(); ++i) {
-      if (args[i] == "--out" && i + 1 < args.size()) out = std::string(args[++i]);
-      else if (args[i] == "--name" && i + 1 < args.size()) name = std::string(args[++i]);
-      else return Usage();
+      if (args[i] == "--out" && i + 1 < args.size())
+        out = std::string(args[++i]);
+      else if (args[i] == "--name" && i + 1 < args.size())
+        name = std::string(args[++i]);
+      else
+        return Usage();
     }
     if (out.empty()) return Usage();
     return Export(file, out, name);
@@ -406,8 +413,10 @@ int RunTake(Args args) {
   if (sub == "replay") {
     bool as_json = false;
     for (size_t i = 2; i < args.size(); ++i) {
-      if (args[i] == "--json") as_json = true;
-      else return Usage();
+      if (args[i] == "--json")
+        as_json = true;
+      else
+        return Usage();
     }
     return Replay(file, as_json);
   }

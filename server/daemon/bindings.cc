@@ -79,8 +79,10 @@ class BindingParser {
   }
   bool Number(const toml::node& node, const std::string& place, float lo, float hi, float* out) {
     double v = 0;
-    if (const auto* f = node.as_floating_point()) v = f->get();
-    else if (const auto* i = node.as_integer()) v = static_cast<double>(i->get());
+    if (const auto* f = node.as_floating_point())
+      v = f->get();
+    else if (const auto* i = node.as_integer())
+      v = static_cast<double>(i->get());
     else {
       Problem(node, place, "expected a number");
       return false;
@@ -141,8 +143,8 @@ void ParseBinding(BindingParser& p, const toml::table& table, const std::string&
   const bool has_axis = table.contains("axis"), has_button = table.contains("button"),
              has_axes = table.contains("axes");
   const int sources = int{has_axis} + int{has_button} + int{has_axes};
-  const int sinks = int{table.contains("param")} + int{table.contains("joint")} +
-                    int{table.contains("target")};
+  const int sinks =
+      int{table.contains("param")} + int{table.contains("joint")} + int{table.contains("target")};
   if (sources != 1) {
     p.Problem(table, place, "needs exactly one of axis, button or axes");
     return;
@@ -161,8 +163,9 @@ void ParseBinding(BindingParser& p, const toml::table& table, const std::string&
     b.kind = has_axis ? BindingConfig::Kind::kAxis : BindingConfig::Kind::kButton;
     if (!table.contains("param")) {
       p.Problem(table, place,
-                std::string(has_axis ? "an axis" : "a button") + " drives a param (use axes = "
-                "[x, y] for a joint or target)");
+                std::string(has_axis ? "an axis" : "a button") +
+                    " drives a param (use axes = "
+                    "[x, y] for a joint or target)");
       return;
     }
   }
@@ -210,8 +213,10 @@ void ParseBinding(BindingParser& p, const toml::table& table, const std::string&
       if (only({K::kAxis, K::kJoint, K::kTarget})) p.Number(node, at, 0.0f, 10.0f, &b.smoothing);
     } else if (key == "invert") {
       if (!only({K::kAxis, K::kJoint, K::kTarget})) continue;
-      if (const auto* v = node.as_boolean()) b.invert = v->get();
-      else p.Problem(node, at, "expected true or false");
+      if (const auto* v = node.as_boolean())
+        b.invert = v->get();
+      else
+        p.Problem(node, at, "expected true or false");
     } else if (key == "range") {
       if (only({K::kAxis}) && p.Floats(node, at, b.range, 2)) b.has_range = true;
     } else if (key == "pressed") {
@@ -259,8 +264,10 @@ void ParseEntityInput(std::string_view key, const toml::node& node, const std::s
       out.controller = s->get();
     }
   } else if (key == "record") {
-    if (const auto* b = node.as_boolean()) out.record = b->get();
-    else p.Problem(node, place, "expected true or false");
+    if (const auto* b = node.as_boolean())
+      out.record = b->get();
+    else
+      p.Problem(node, place, "expected true or false");
   } else if (key == "bindings") {
     const auto* array = node.as_array();
     if (array == nullptr) {

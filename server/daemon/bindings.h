@@ -50,8 +50,8 @@ struct ControlRef {
 struct BindingConfig {
   enum class Kind : uint8_t { kAxis, kButton, kJoint, kTarget };
   Kind kind = Kind::kAxis;
-  std::string where;  // "line N: entities[i].bindings[j]" (the label is added by the reporter)
-  ControlRef control;                // kAxis, kButton
+  std::string where;   // "line N: entities[i].bindings[j]" (the label is added by the reporter)
+  ControlRef control;  // kAxis, kButton
   std::array<ControlRef, 2> axes{};  // kJoint, kTarget: horizontal, vertical
   std::string param, joint, target;
   // kAxis shaping: |v| < deadzone -> 0, rescaled to 0..1 outside, then |v|^exponent, sign kept.

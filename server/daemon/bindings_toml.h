@@ -1,11 +1,11 @@
 // The TOML half of bindings.h, for config.cc and bindings.cc only (toml++ stays private).
 #pragma once
 
+#include <toml++/toml.h>
+
 #include <functional>
 #include <string>
 #include <string_view>
-
-#include <toml++/toml.h>
 
 #include "server/daemon/bindings.h"
 

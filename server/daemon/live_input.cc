@@ -19,9 +19,9 @@ std::string EventsSidecar(const std::string& events_path) {
   return std::filesystem::exists(sidecar, ec) ? sidecar : std::string();
 }
 
-std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
-                                            const DaemonConfig& config, Engine& engine,
-                                            LogRing& log, std::vector<std::string>* problems) {
+std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags, const DaemonConfig& config,
+                                            Engine& engine, LogRing& log,
+                                            std::vector<std::string>* problems) {
   std::unique_ptr<LiveInput> live(new LiveInput());
   live->engine_ = &engine;
   bool any_record = false;
@@ -70,11 +70,15 @@ std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
       sources.push_back(input::MakeReplaySource(std::move(track), name, std::move(options)));
     } else {
       std::string why;
-      if (auto s = input::MakeHidapiSource(why)) sources.push_back(std::move(s));
-      else log.Printf("posecastd: warn hidapi problem=\"%s\"", why.c_str());
+      if (auto s = input::MakeHidapiSource(why))
+        sources.push_back(std::move(s));
+      else
+        log.Printf("posecastd: warn hidapi problem=\"%s\"", why.c_str());
       why.clear();
-      if (auto s = input::MakeLibusbSource(why)) sources.push_back(std::move(s));
-      else log.Printf("posecastd: warn libusb problem=\"%s\"", why.c_str());
+      if (auto s = input::MakeLibusbSource(why))
+        sources.push_back(std::move(s));
+      else
+        log.Printf("posecastd: warn libusb problem=\"%s\"", why.c_str());
     }
     input::HubOptions hub_options;
     hub_options.mappings = &live->pads_;

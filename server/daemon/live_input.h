@@ -18,10 +18,10 @@
 namespace posecast::daemon {
 
 struct LiveInputFlags {
-  std::string hid_replay;      // --hid-replay FILE
-  std::string hid_descriptor;  // --hid-descriptor F (for *.events; default: a sidecar)
+  std::string hid_replay;          // --hid-replay FILE
+  std::string hid_descriptor;      // --hid-descriptor F (for *.events; default: a sidecar)
   std::filesystem::path take_dir;  // --take-dir DIR
-  std::string config_label;    // config file name (for problems)
+  std::string config_label;        // config file name (for problems)
 };
 
 class LiveInput {

@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <map>
-
 #include <glm/gtc/quaternion.hpp>
+#include <map>
 
 #include "server/daemon/engine.h"
 
@@ -48,20 +47,24 @@ std::string Place(std::string_view label, const BindingConfig& b, std::string_vi
 // The pad value of a control: axes -1..1 (triggers 0..1); buttons 0/1.
 float ReadAxis(const ControlRef& c, const input::PadSnapshot& pad) {
   switch (c.kind) {
-    case ControlRef::Kind::kPadAxis: return pad.pad.axes[static_cast<size_t>(c.index)];
+    case ControlRef::Kind::kPadAxis:
+      return pad.pad.axes[static_cast<size_t>(c.index)];
     case ControlRef::Kind::kUsage: {
       const input::RawControl* raw = pad.FindRaw(c.name);
       if (raw == nullptr) return 0.0f;
       return raw->is_axis ? raw->axis : (raw->raw != 0 ? 1.0f : 0.0f);
     }
-    default: return 0.0f;
+    default:
+      return 0.0f;
   }
 }
 
 bool ReadButton(const ControlRef& c, const input::PadSnapshot& pad) {
   switch (c.kind) {
-    case ControlRef::Kind::kPadButton: return (pad.pad.buttons >> c.index) & 1u;
-    case ControlRef::Kind::kRawButton: return (pad.raw_buttons_lo >> (c.index - 1)) & 1u;
+    case ControlRef::Kind::kPadButton:
+      return (pad.pad.buttons >> c.index) & 1u;
+    case ControlRef::Kind::kRawButton:
+      return (pad.raw_buttons_lo >> (c.index - 1)) & 1u;
     case ControlRef::Kind::kHat: {
       const int d = pad.hats[0];
       if (d < 0 || d > 7) return false;
@@ -75,7 +78,8 @@ bool ReadButton(const ControlRef& c, const input::PadSnapshot& pad) {
       if (raw == nullptr) return false;
       return raw->is_axis ? raw->axis > 0.5f : raw->raw != 0;
     }
-    default: return false;
+    default:
+      return false;
   }
 }
 
@@ -238,8 +242,10 @@ void ApplyBindings(std::span<ResolvedBinding> bindings, const input::PadSnapshot
         const float u = IsTrigger(b.control) ? v : (v + 1.0f) * 0.5f;
         const float out = rb.lo + (rb.hi - rb.lo) * u;
         graph::Value value;
-        if (rb.param_type == ValueType::kInt) value.i = static_cast<int32_t>(std::lround(out));
-        else value.x = out;
+        if (rb.param_type == ValueType::kInt)
+          value.i = static_cast<int32_t>(std::lround(out));
+        else
+          value.x = out;
         WriteParam(rb, value, instance, take, tick);
         break;
       }
@@ -260,10 +266,12 @@ void ApplyBindings(std::span<ResolvedBinding> bindings, const input::PadSnapshot
           break;
         }
         graph::Value value;
-        if (rb.param_type == ValueType::kBool) value.i = down ? 1 : 0;
+        if (rb.param_type == ValueType::kBool)
+          value.i = down ? 1 : 0;
         else if (rb.param_type == ValueType::kInt)
           value.i = static_cast<int32_t>(std::lround(down ? b.pressed : b.released));
-        else value.x = down ? b.pressed : b.released;
+        else
+          value.x = down ? b.pressed : b.released;
         WriteParam(rb, value, instance, take, tick);
         break;
       }
@@ -488,7 +496,9 @@ void Puppet::OnCommand(int64_t tick, const Command& c) {
       w.kind = TakeWrite::Kind::kSet;
       w.value = c.value;
       break;
-    case Command::Kind::kFire: w.kind = TakeWrite::Kind::kFire; break;
+    case Command::Kind::kFire:
+      w.kind = TakeWrite::Kind::kFire;
+      break;
     case Command::Kind::kSetJointOverride:
       w.kind = TakeWrite::Kind::kJoint;
       w.joint.rotation = c.rotation;
@@ -497,14 +507,19 @@ void Puppet::OnCommand(int64_t tick, const Command& c) {
       w.joint.model_space = c.model_space;
       w.joint.weight = c.weight;
       break;
-    case Command::Kind::kClearJointOverride: w.kind = TakeWrite::Kind::kClearJoint; break;
+    case Command::Kind::kClearJointOverride:
+      w.kind = TakeWrite::Kind::kClearJoint;
+      break;
     case Command::Kind::kSetTarget:
       w.kind = TakeWrite::Kind::kTarget;
       w.target = c.target;
       w.weight = c.weight;
       break;
-    case Command::Kind::kClearTarget: w.kind = TakeWrite::Kind::kClearTarget; break;
-    default: return;  // not an entity input
+    case Command::Kind::kClearTarget:
+      w.kind = TakeWrite::Kind::kClearTarget;
+      break;
+    default:
+      return;  // not an entity input
   }
   OnApplied(tick, c.entity_id, w);
 }

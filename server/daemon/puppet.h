@@ -27,16 +27,16 @@ struct ResolvedBinding {
   BindingConfig config;
   int param = -1;  // kAxis, kButton
   graph::ValueType param_type = graph::ValueType::kFloat;
-  float lo = -1.0f, hi = 1.0f;  // kAxis output range
-  int joint = -1;               // kJoint: skeleton slot
+  float lo = -1.0f, hi = 1.0f;             // kAxis output range
+  int joint = -1;                          // kJoint: skeleton slot
   glm::quat rest{1.0f, 0.0f, 0.0f, 0.0f};  // kJoint: rest rotation (local or model)
-  int target = -1;              // kTarget: slot
+  int target = -1;                         // kTarget: slot
   // Runtime state.
   float smoothed[2] = {0, 0};
   bool pressed = false;
   bool has_written = false;
   graph::Value written;
-  bool active = false;  // kJoint / kTarget: set on the instance
+  bool active = false;             // kJoint / kTarget: set on the instance
   float smoothed_out[2] = {0, 0};  // kJoint / kTarget: the deflection last applied
 };
 
@@ -53,9 +53,9 @@ void ApplyBindings(std::span<ResolvedBinding> bindings, const input::PadSnapshot
                    graph::GraphInstance& instance, TakeWriter* take, int64_t tick);
 
 struct PuppetOptions {
-  std::string label;                  // config file name, for problems
-  std::filesystem::path take_dir;     // empty: entities with record = true are not recorded
-  bool record_all = false;            // --take-dir without any `record = true`: every bound entity
+  std::string label;               // config file name, for problems
+  std::filesystem::path take_dir;  // empty: entities with record = true are not recorded
+  bool record_all = false;         // --take-dir without any `record = true`: every bound entity
 };
 
 class Puppet {

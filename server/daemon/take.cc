@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cinttypes>
 #include <cstring>
-
 #include <nlohmann/json.hpp>
 
 namespace posecast::daemon {
@@ -233,10 +232,9 @@ void TakeWriter::Drain() {
         for (int k = 0; k < num_slots_; ++k) {
           if (k > 0) s += ',';
           const anim::Transform& t = p[k];
-          const float v[10] = {t.translation.x, t.translation.y, t.translation.z,
-                               t.rotation.x,    t.rotation.y,    t.rotation.z,
-                               t.rotation.w,    t.scale.x,       t.scale.y,
-                               t.scale.z};
+          const float v[10] = {t.translation.x, t.translation.y, t.translation.z, t.rotation.x,
+                               t.rotation.y,    t.rotation.z,    t.rotation.w,    t.scale.x,
+                               t.scale.y,       t.scale.z};
           AppendFloats(s, v, 10);
         }
         s += ']';

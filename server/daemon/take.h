@@ -9,15 +9,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <memory>
 #include <mutex>
 #include <span>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <glm/glm.hpp>
-#include <glm/gtc/quaternion.hpp>
 
 #include "anim/graph/graph_instance.h"
 #include "anim/transform.h"
@@ -30,7 +29,7 @@ struct TakeHeader {
   std::string graph_label;        // GraphDef::source_label (part of the snapshot's identity)
   std::string rig, rig_path;      // config name and "default" / absolute glTF file
   int tick_rate = 60;
-  int64_t start_tick = 0;         // first tick recorded after the snapshot
+  int64_t start_tick = 0;  // first tick recorded after the snapshot
   std::vector<std::string> params;
   std::vector<std::string> slots;  // skeleton slot names
   std::string snapshot;            // GraphInstance::Snapshot() bytes (state before start_tick)

@@ -187,13 +187,15 @@ pressed = 6.0
     return 1;
   }
   auto pct = [&](double p) {
-    return latencies_ms[std::min(latencies_ms.size() - 1,
-                                 static_cast<size_t>(p * static_cast<double>(latencies_ms.size())))];
+    return latencies_ms[std::min(
+        latencies_ms.size() - 1,
+        static_cast<size_t>(p * static_cast<double>(latencies_ms.size())))];
   };
-  std::printf("input-to-wire latency over %zu reports (60 Hz, tick = 16.67 ms): p50 %.2f ms, "
-              "p90 %.2f ms, p99 %.2f ms, max %.2f ms; target p99 <= 17.67 ms; %llu ticks "
-              "skipped\n",
-              latencies_ms.size(), pct(0.5), pct(0.9), pct(0.99), latencies_ms.back(),
-              static_cast<unsigned long long>(engine.skipped_ticks()));
+  std::printf(
+      "input-to-wire latency over %zu reports (60 Hz, tick = 16.67 ms): p50 %.2f ms, "
+      "p90 %.2f ms, p99 %.2f ms, max %.2f ms; target p99 <= 17.67 ms; %llu ticks "
+      "skipped\n",
+      latencies_ms.size(), pct(0.5), pct(0.9), pct(0.99), latencies_ms.back(),
+      static_cast<unsigned long long>(engine.skipped_ticks()));
   return 0;
 }

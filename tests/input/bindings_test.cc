@@ -3,12 +3,12 @@
 // behaviour on a real GraphInstance, allocation-free application, and the replay source's
 // pacing.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <fstream>
 #include <thread>
-#include <unistd.h>
 
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_rig.h"
@@ -19,9 +19,9 @@
 #include "server/input/fake_source.h"
 #include "server/input/recordings.h"
 #include "server/input/replay_source.h"
-#include "tests/support/alloc_counter.h"
 #include "test_files.h"
 #include "test_support.h"
+#include "tests/support/alloc_counter.h"
 
 namespace posecast::daemon {
 namespace {
@@ -109,19 +109,24 @@ TEST(Bindings, SyntaxErrorsNameTheLineAndKey) {
     const char* binding;
     const char* expect;
   } cases[] = {
-      {"axis = \"leftz\"\nparam = \"speed\"", "line 4: entities[0].bindings[0].axis: unknown control 'leftz'"},
+      {"axis = \"leftz\"\nparam = \"speed\"",
+       "line 4: entities[0].bindings[0].axis: unknown control 'leftz'"},
       {"axis = \"a\"\nparam = \"speed\"", "entities[0].bindings[0].axis: is a button, not an axis"},
       {"button = \"leftx\"\nparam = \"wave\"", "bindings[0].button: is an axis, not a button"},
-      {"axis = \"leftx\"\nbutton = \"a\"\nparam = \"speed\"", "line 3: entities[0].bindings[0]: needs exactly one of axis, button or axes"},
+      {"axis = \"leftx\"\nbutton = \"a\"\nparam = \"speed\"",
+       "line 3: entities[0].bindings[0]: needs exactly one of axis, button or axes"},
       {"axis = \"leftx\"", "needs exactly one of param, joint or target"},
       {"axis = \"leftx\"\njoint = \"head\"", "drives a param"},
       {"axes = [\"leftx\"]\njoint = \"head\"", "bindings[0].axes: expected two axis names"},
-      {"axis = \"leftx\"\nparam = \"speed\"\ndeadzone = 2.0", "line 6: entities[0].bindings[0].deadzone: must be a number in [0, 0.95]"},
-      {"axis = \"leftx\"\nparam = \"speed\"\npressed = 1.0", "bindings[0].pressed: not a key of this kind of binding"},
+      {"axis = \"leftx\"\nparam = \"speed\"\ndeadzone = 2.0",
+       "line 6: entities[0].bindings[0].deadzone: must be a number in [0, 0.95]"},
+      {"axis = \"leftx\"\nparam = \"speed\"\npressed = 1.0",
+       "bindings[0].pressed: not a key of this kind of binding"},
       {"axis = \"leftx\"\nparam = \"speed\"\ncolour = 1", "bindings[0].colour: unknown key"},
       {"button = \"button.40\"\nparam = \"wave\"", "button numbers are 1..32"},
       {"button = \"hat.north\"\nparam = \"wave\"", "hat directions are up, right, down, left"},
-      {"axes = [\"leftx\", \"lefty\"]\njoint = \"head\"\nspace = \"world\"", "space: expected \"local\" or \"model\""},
+      {"axes = [\"leftx\", \"lefty\"]\njoint = \"head\"\nspace = \"world\"",
+       "space: expected \"local\" or \"model\""},
   };
   for (const Case& c : cases) {
     const std::string text =
@@ -132,8 +137,8 @@ TEST(Bindings, SyntaxErrorsNameTheLineAndKey) {
         << c.binding << "\n-> " << Joined(problems);
     EXPECT_EQ(problems.front().rfind("cfg.toml: ", 0), 0u) << problems.front();
   }
-  EXPECT_NE(Joined(Problems("[[entities]]\nid = \"d\"\ncontroller = \"zz:qq\"\n")).find(
-                "cfg.toml: line 3: entities[0].controller"),
+  EXPECT_NE(Joined(Problems("[[entities]]\nid = \"d\"\ncontroller = \"zz:qq\"\n"))
+                .find("cfg.toml: line 3: entities[0].controller"),
             std::string::npos);
 }
 
@@ -159,14 +164,15 @@ TEST(Bindings, GraphErrorsNameTheLineAndKey) {
                       "parameter; 'wave' is trigger"),
             std::string::npos);
   EXPECT_NE(Joined(ResolveProblems(
-                "[[entities.bindings]]\nbutton = \"a\"\nparam = \"speed\"\n"
-                "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\njoint = \"hed\"\n"))
+                       "[[entities.bindings]]\nbutton = \"a\"\nparam = \"speed\"\n"
+                       "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\njoint = \"hed\"\n"))
                 .find("cfg.toml: line 6: entities[0].bindings[1].joint: unknown joint 'hed'"),
             std::string::npos);
-  EXPECT_NE(Joined(ResolveProblems(
-                "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\ntarget = \"nowhere\"\n"))
-                .find("line 3: entities[0].bindings[0].target: "),
-            std::string::npos);
+  EXPECT_NE(
+      Joined(ResolveProblems(
+                 "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\ntarget = \"nowhere\"\n"))
+          .find("line 3: entities[0].bindings[0].target: "),
+      std::string::npos);
   EXPECT_TRUE(ResolveProblems("[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\n"
                               "[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"
                               "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\n"
@@ -201,8 +207,9 @@ input::PadSnapshot Pad(float lefty = 0.0f, uint32_t buttons = 0) {
 }
 
 TEST(Bindings, AxisShapingDeadzoneInvertExponentRange) {
-  Rig rig("[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\ninvert = true\n"
-          "deadzone = 0.2\nexponent = 2.0\nrange = [-8.0, 8.0]\n");
+  Rig rig(
+      "[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\ninvert = true\n"
+      "deadzone = 0.2\nexponent = 2.0\nrange = [-8.0, 8.0]\n");
   // Speed is clamped to the graph's [0, 8]; Tick() makes the set value current.
   auto at = [&](float lefty) {
     rig.Apply(Pad(lefty));
@@ -214,12 +221,13 @@ TEST(Bindings, AxisShapingDeadzoneInvertExponentRange) {
   EXPECT_FLOAT_EQ(at(-1.0f), 8.0f);   // stick fully up (HID -1), inverted
   // Half way between deadzone and full: ((0.6 - 0.2) / 0.8)^2 = 0.25 -> -8 + 16 * 0.625 = 2.
   EXPECT_NEAR(at(-0.6f), 2.0f, 1e-5f);
-  EXPECT_FLOAT_EQ(at(1.0f), 0.0f);    // pulled back: -8, clamped to the range
+  EXPECT_FLOAT_EQ(at(1.0f), 0.0f);  // pulled back: -8, clamped to the range
 }
 
 TEST(Bindings, AxisSmoothingConvergesOverTime) {
-  Rig rig("[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\ninvert = true\n"
-          "deadzone = 0.0\nsmoothing = 0.1\nrange = [0.0, 8.0]\n");
+  Rig rig(
+      "[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\ninvert = true\n"
+      "deadzone = 0.0\nsmoothing = 0.1\nrange = [0.0, 8.0]\n");
   // Rest maps to the middle (4); full up approaches 8 with a 0.1 s time constant.
   rig.Apply(Pad(-1.0f));
   rig.instance.Tick();
@@ -235,8 +243,9 @@ TEST(Bindings, AxisSmoothingConvergesOverTime) {
 
 TEST(Bindings, ButtonsFireOnPressEdgeAndHoldValues) {
   const uint32_t a = 1u << static_cast<unsigned>(input::PadButton::kA);
-  Rig rig("[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"
-          "[[entities.bindings]]\nbutton = \"button.11\"\nparam = \"speed\"\npressed = 6.0\n");
+  Rig rig(
+      "[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"
+      "[[entities.bindings]]\nbutton = \"button.11\"\nparam = \"speed\"\npressed = 6.0\n");
   const int wave = DefaultGraph()->FindParam("wave");
   rig.Apply(Pad(0, 0));
   EXPECT_FALSE(rig.instance.trigger_pending(wave));
@@ -259,9 +268,10 @@ TEST(Bindings, ButtonsFireOnPressEdgeAndHoldValues) {
 }
 
 TEST(Bindings, HatAndUsageControls) {
-  Rig rig("[[entities.bindings]]\naxis = \"usage.z\"\nparam = \"speed\"\nrange = [0.0, 8.0]\n"
-          "deadzone = 0.0\n"
-          "[[entities.bindings]]\nbutton = \"hat.right\"\nparam = \"speed\"\npressed = 3.0\n");
+  Rig rig(
+      "[[entities.bindings]]\naxis = \"usage.z\"\nparam = \"speed\"\nrange = [0.0, 8.0]\n"
+      "deadzone = 0.0\n"
+      "[[entities.bindings]]\nbutton = \"hat.right\"\nparam = \"speed\"\npressed = 3.0\n");
   // Bindings write in order and only on change: the absent usage reads 0 -> 4 (the middle of
   // its range), then the hat writes 3.
   input::PadSnapshot p = Pad();
@@ -280,8 +290,9 @@ TEST(Bindings, HatAndUsageControls) {
 }
 
 TEST(Bindings, JointOverrideSetWhileConnectedClearedOnDisconnect) {
-  Rig rig("[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\njoint = \"head\"\n"
-          "yaw = 60\npitch = 30\nweight = 1.0\ndeadzone = 0.0\n");
+  Rig rig(
+      "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\njoint = \"head\"\n"
+      "yaw = 60\npitch = 30\nweight = 1.0\ndeadzone = 0.0\n");
   int head = -1;
   const auto& names = DefaultGraph()->rig->skeleton.names;
   for (size_t s = 0; s < names.size(); ++s) {
@@ -294,7 +305,8 @@ TEST(Bindings, JointOverrideSetWhileConnectedClearedOnDisconnect) {
   EXPECT_TRUE(rig.instance.has_joint_override(head));
   rig.instance.Tick();
   const glm::quat turned = rig.instance.local_pose()[static_cast<size_t>(head)].rotation;
-  const glm::quat rest = DefaultGraph()->rig->skeleton.rest_pose[static_cast<size_t>(head)].rotation;
+  const glm::quat rest =
+      DefaultGraph()->rig->skeleton.rest_pose[static_cast<size_t>(head)].rotation;
   // 60 degrees of yaw away from the rest rotation.
   const float angle = glm::degrees(glm::angle(glm::inverse(rest) * turned));
   EXPECT_NEAR(angle, 60.0f, 0.5f);
@@ -306,8 +318,9 @@ TEST(Bindings, JointOverrideSetWhileConnectedClearedOnDisconnect) {
 // Two axes drive the default graph's look-at target slot: the head turns away from the pose of an
 // instance without the binding, and the two stick directions turn it differently.
 TEST(Bindings, TargetBindingDrivesTheLookAtSlot) {
-  const char* text = "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\ntarget = \"look\"\n"
-                     "origin = [0.0, 1.6, 2.0]\noffset = [1.5, 0.5]\ndeadzone = 0.0\n";
+  const char* text =
+      "[[entities.bindings]]\naxes = [\"rightx\", \"righty\"]\ntarget = \"look\"\n"
+      "origin = [0.0, 1.6, 2.0]\noffset = [1.5, 0.5]\ndeadzone = 0.0\n";
   int head = -1;
   const auto& names = DefaultGraph()->rig->skeleton.names;
   for (size_t s = 0; s < names.size(); ++s) {
@@ -333,10 +346,11 @@ TEST(Bindings, TargetBindingDrivesTheLookAtSlot) {
 }
 
 TEST(Bindings, ApplyingDoesNotAllocate) {
-  Rig rig("[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\nsmoothing = 0.1\n"
-          "[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"
-          "[[entities.bindings]]\nbutton = \"usage.b3\"\nparam = \"wave\"\n"
-          "[[entities.bindings]]\naxes = [\"rightx\", \"usage.rz\"]\njoint = \"head\"\n");
+  Rig rig(
+      "[[entities.bindings]]\naxis = \"lefty\"\nparam = \"speed\"\nsmoothing = 0.1\n"
+      "[[entities.bindings]]\nbutton = \"a\"\nparam = \"wave\"\n"
+      "[[entities.bindings]]\nbutton = \"usage.b3\"\nparam = \"wave\"\n"
+      "[[entities.bindings]]\naxes = [\"rightx\", \"usage.rz\"]\njoint = \"head\"\n");
   input::PadSnapshot p = Pad();
   std::snprintf(p.raw[0].name, sizeof p.raw[0].name, "rz");
   p.raw_count = 1;
@@ -356,8 +370,8 @@ TEST(Bindings, ApplyingDoesNotAllocate) {
 // writer thread formats and writes them, all without one allocation once the take has started.
 TEST(Bindings, TicksWithBindingsAndATakeDoNotAllocate) {
   POSECAST_REQUIRE_SHARED("hid");
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("posecast_bind_alloc_" + std::to_string(::getpid()));
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("posecast_bind_alloc_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   ManualClock clock{1'000'000'000};
   EngineOptions options;
@@ -389,8 +403,7 @@ deadzone = 0.0
 
   std::vector<uint8_t> descriptor;
   ASSERT_TRUE(input::LoadDescriptorFile(
-      (testing::SharedDir() / "hid" / "xbox_series_bt_0b13.desc.hex").string(), descriptor,
-      error))
+      (testing::SharedDir() / "hid" / "xbox_series_bt_0b13.desc.hex").string(), descriptor, error))
       << error;
   auto fake = std::make_unique<input::FakeDeviceSource>();
   input::FakeDeviceSource* device = fake.get();
@@ -410,8 +423,8 @@ deadzone = 0.0
   input::InputHub hub(std::move(sources), hub_options);
   PuppetOptions puppet_options;
   puppet_options.take_dir = dir;
-  std::unique_ptr<Puppet> puppet = Puppet::Create(*parsed.config, engine, &hub, puppet_options,
-                                                  &problems);
+  std::unique_ptr<Puppet> puppet =
+      Puppet::Create(*parsed.config, engine, &hub, puppet_options, &problems);
   ASSERT_NE(puppet, nullptr) << Joined(problems);
   Puppet* pp = puppet.get();
   engine.set_input_hook([pp](int64_t tick, int advance) { pp->OnInput(tick, advance); });
@@ -465,8 +478,8 @@ TEST(ReplaySource, PacesReportsByTheirTimestamps) {
   input::ReplayTrack track;
   std::string error;
   ASSERT_TRUE(input::LoadReplayTrack(
-      (testing::SharedDir() / "hid" / "pdp_ps4_media_remote_bt.hidrecord").string(), "", "",
-      track, error))
+      (testing::SharedDir() / "hid" / "pdp_ps4_media_remote_bt.hidrecord").string(), "", "", track,
+      error))
       << error;
   ASSERT_GE(track.messages.size(), 4u);
   input::ReplaySourceOptions options;
@@ -490,11 +503,11 @@ TEST(ReplaySource, PacesReportsByTheirTimestamps) {
                             std::chrono::steady_clock::now().time_since_epoch())
                             .count();
     ASSERT_EQ(n, static_cast<int>(track.messages[i].bytes.size()));
-    EXPECT_TRUE(std::equal(track.messages[i].bytes.begin(), track.messages[i].bytes.end(),
-                           buffer.begin()));
+    EXPECT_TRUE(
+        std::equal(track.messages[i].bytes.begin(), track.messages[i].bytes.end(), buffer.begin()));
     const int64_t due = t0 + static_cast<int64_t>(*track.messages[i].time * 1e9);
-    EXPECT_GE(now, due) << i;                  // never early
-    EXPECT_LT(now - due, 50'000'000) << i;     // and not much later (a loaded machine)
+    EXPECT_GE(now, due) << i;               // never early
+    EXPECT_LT(now - due, 50'000'000) << i;  // and not much later (a loaded machine)
   }
 }
 

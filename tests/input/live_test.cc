@@ -29,8 +29,8 @@ namespace fs = std::filesystem;
 using testing::DaemonProcess;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("posecast_live_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("posecast_live_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -110,8 +110,8 @@ TEST(LiveInput, ReplayedButtonChangesThePoseOnTheTickAfterTheReport) {
   const double press = FirstPress(Recording(), 11);  // "back" on the Xbox Series pad
   ASSERT_GT(press, 1.0);
   const fs::path dir = TempDir("e2e");
-  DaemonProcess d({"--config", Write(dir / "live.toml", Config(false)), "--listen",
-                   "127.0.0.1:0", "--hid-replay", Recording().string(), "--for", "12s"});
+  DaemonProcess d({"--config", Write(dir / "live.toml", Config(false)), "--listen", "127.0.0.1:0",
+                   "--hid-replay", Recording().string(), "--for", "12s"});
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
   client::Client c(RawOptions(port));
@@ -152,11 +152,12 @@ TEST(LiveInput, ReplayedButtonChangesThePoseOnTheTickAfterTheReport) {
     ++same_before;
   }
   (void)twin_id;
-  std::printf("report due at tick %.2f (expected effect tick %lld), first changed tick %lld, "
-              "%lld identical ticks before\n",
-              static_cast<double>(due - tick0) / static_cast<double>(period),
-              static_cast<long long>(expected), static_cast<long long>(changed),
-              static_cast<long long>(same_before));
+  std::printf(
+      "report due at tick %.2f (expected effect tick %lld), first changed tick %lld, "
+      "%lld identical ticks before\n",
+      static_cast<double>(due - tick0) / static_cast<double>(period),
+      static_cast<long long>(expected), static_cast<long long>(changed),
+      static_cast<long long>(same_before));
   ASSERT_GE(changed, 0) << "the binding never changed the pose\n" << d.Log();
   EXPECT_GT(same_before, 60);  // unbound twin and bound entity agree until the press
   // The tick after the report's time; one tick of slack either way for a loaded machine (a
@@ -169,9 +170,9 @@ TEST(LiveInput, ReplayedButtonChangesThePoseOnTheTickAfterTheReport) {
 TEST(LiveInput, TakeSurvivesKillReplaysBitForBitAndExportsAValidClip) {
   POSECAST_REQUIRE_SHARED("hid");
   const fs::path dir = TempDir("take");
-  DaemonProcess d({"--config", Write(dir / "live.toml", Config(true)), "--listen",
-                   "127.0.0.1:0", "--hid-replay", Recording().string(), "--take-dir",
-                   (dir / "takes").string(), "--for", "30s"});
+  DaemonProcess d({"--config", Write(dir / "live.toml", Config(true)), "--listen", "127.0.0.1:0",
+                   "--hid-replay", Recording().string(), "--take-dir", (dir / "takes").string(),
+                   "--for", "30s"});
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
   const fs::path take = d.WaitFor("take file=");
@@ -209,7 +210,7 @@ TEST(LiveInput, TakeSurvivesKillReplaysBitForBitAndExportsAValidClip) {
 
   const fs::path glb = dir / "clip.glb";
   ASSERT_EQ(Shell(Posecast() + " take export " + take.string() + " --out " + glb.string() + " 2>&1",
-                &out),
+                  &out),
             0)
       << out;
   ASSERT_TRUE(fs::file_size(glb) > 1000);
@@ -218,8 +219,8 @@ TEST(LiveInput, TakeSurvivesKillReplaysBitForBitAndExportsAValidClip) {
   std::string ignored;
   const bool have_node = Shell("node --version >/dev/null 2>&1", &ignored) == 0;
   if (!have_node || !fs::is_directory(package)) {
-    const std::string why = !have_node ? "node is not installed"
-                                       : "gltf-validator missing (npm ci --prefix tests)";
+    const std::string why =
+        !have_node ? "node is not installed" : "gltf-validator missing (npm ci --prefix tests)";
     if (testing::RunningInCi()) FAIL() << why << " under CI=true";
     GTEST_SKIP() << why;
   }
@@ -236,8 +237,8 @@ TEST(LiveInput, BadBindingIsALoadErrorWithItsLine) {
                          "param = \"sprint\"\n"),
                    "--listen", "127.0.0.1:0", "--for", "5s"});
   EXPECT_EQ(d.Wait(), 1);
-  EXPECT_TRUE(d.HasLine(
-      "bad.toml: line 3: entities[0].bindings[0].param: unknown parameter 'sprint'"))
+  EXPECT_TRUE(
+      d.HasLine("bad.toml: line 3: entities[0].bindings[0].param: unknown parameter 'sprint'"))
       << d.Log();
 }
 

@@ -33,7 +33,8 @@ struct Decoded {
 Decoded Decode(const ReportDecoder& d, const std::vector<uint8_t>& bytes) {
   DecodedReport r;
   d.Reserve(r);
-  Decoded out{d.Decode(bytes, r), r.report_id, {}, r.buttons, r.hats.empty() ? -2 : r.hats[0].direction};
+  Decoded out{
+      d.Decode(bytes, r), r.report_id, {}, r.buttons, r.hats.empty() ? -2 : r.hats[0].direction};
   for (const UsageValue& u : r.usages) out.usages.emplace_back(std::string(u.name), u.raw);
   return out;
 }
@@ -94,8 +95,7 @@ TEST(SonyBluetooth, DualSenseFullReportDecodesLikeTheSimpleOne) {
   EXPECT_EQ(Usage(b, "ry"), 0x30);
   EXPECT_FALSE(b.buttons.empty());
   // The fixture's real simple report still decodes as before.
-  const Decoded fixture =
-      Decode(*d, {0x01, 0x7d, 0x7e, 0x83, 0x82, 0x08, 0x00, 0x00, 0x00, 0x00});
+  const Decoded fixture = Decode(*d, {0x01, 0x7d, 0x7e, 0x83, 0x82, 0x08, 0x00, 0x00, 0x00, 0x00});
   EXPECT_EQ(fixture.status, DecodeStatus::kOk);
   EXPECT_EQ(fixture.hat, -1);
 }

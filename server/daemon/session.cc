@@ -180,6 +180,27 @@ void Session::ReplyError(uint32_t request_id, ErrorCode code, const std::string&
   Reply(e);
 }
 
+void Session::ReplyOk(uint32_t request_id) {
+  protocol::Ok ok;
+  ok.request_id = request_id;
+  Reply(ok);
+}
+
+bool Session::MayControl(uint32_t request_id, const char* what) {
+  server_.counters().control_requests.fetch_add(1);
+  if (controller_) return true;
+  server_.counters().refused_control.fetch_add(1);
+  ReplyError(request_id, ErrorCode::kNotAuthorized, std::string("viewers cannot ") + what);
+  return false;
+}
+
+const CatalogEntity* Session::EntityOrReply(const Catalog& catalog, uint32_t request_id,
+                                            uint32_t entity_id) {
+  const CatalogEntity* e = catalog.FindEntity(entity_id);
+  if (e == nullptr) ReplyError(request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(entity_id));
+  return e;
+}
+
 void Session::SendMessageBytes(std::span<const uint8_t> message) {
   if (stopped_ || closing_) return;
   if (control_bytes_ + message.size() > server_.config().limits.send_queue_bytes) return;
@@ -397,17 +418,9 @@ bool Session::Handle(const MessageView& view) {
         entity_id = fire.entity_id;
         name = fire.name;
       }
-      server_.counters().control_requests.fetch_add(1);
-      if (!controller_) {
-        server_.counters().refused_control.fetch_add(1);
-        ReplyError(request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
-        return true;
-      }
-      const CatalogEntity* e = catalog->FindEntity(entity_id);
-      if (e == nullptr) {
-        ReplyError(request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(entity_id));
-        return true;
-      }
+      if (!MayControl(request_id, "control entities")) return true;
+      const CatalogEntity* e = EntityOrReply(*catalog, request_id, entity_id);
+      if (e == nullptr) return true;
       const int param = e->def->FindParam(name);
       if (param < 0) {
         ReplyError(request_id, is_set ? ErrorCode::kUnknownParameter : ErrorCode::kUnknownTrigger,
@@ -434,20 +447,13 @@ bool Session::Handle(const MessageView& view) {
         c.kind = Command::Kind::kFire;
       }
       server_.engine().Push(std::move(c));
-      protocol::Ok ok;
-      ok.request_id = request_id;
-      Reply(ok);
+      ReplyOk(request_id);
       return true;
     }
     case MessageType::kEntityCreate: {
       protocol::EntityCreate m;
       if (!Decode(view, m)) return malformed();
-      server_.counters().control_requests.fetch_add(1);
-      if (!controller_) {
-        server_.counters().refused_control.fetch_add(1);
-        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot create entities");
-        return true;
-      }
+      if (!MayControl(m.request_id, "create entities")) return true;
       EntityConfig config;
       config.id = m.name;
       config.graph = m.graph;
@@ -478,37 +484,22 @@ bool Session::Handle(const MessageView& view) {
     case MessageType::kEntityDestroy: {
       protocol::EntityDestroy m;
       if (!Decode(view, m)) return malformed();
-      server_.counters().control_requests.fetch_add(1);
-      if (!controller_) {
-        server_.counters().refused_control.fetch_add(1);
-        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot destroy entities");
-        return true;
-      }
+      if (!MayControl(m.request_id, "destroy entities")) return true;
       if (!server_.engine().DestroyEntity(m.entity_id)) {
         ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
         return true;
       }
       server_.log().Printf("posecastd: info entity_destroyed id=%u session=%llu", m.entity_id,
                            static_cast<unsigned long long>(id_));
-      protocol::Ok ok;
-      ok.request_id = m.request_id;
-      Reply(ok);
+      ReplyOk(m.request_id);
       return true;
     }
     case MessageType::kSetJointOverride: {
       protocol::SetJointOverride m;
       if (!Decode(view, m)) return malformed();
-      server_.counters().control_requests.fetch_add(1);
-      if (!controller_) {
-        server_.counters().refused_control.fetch_add(1);
-        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
-        return true;
-      }
-      const CatalogEntity* e = catalog->FindEntity(m.entity_id);
-      if (e == nullptr) {
-        ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
-        return true;
-      }
+      if (!MayControl(m.request_id, "control entities")) return true;
+      const CatalogEntity* e = EntityOrReply(*catalog, m.request_id, m.entity_id);
+      if (e == nullptr) return true;
       // Joints by skeleton slot name (the index GraphInstance::SetJointOverride takes).
       const std::vector<std::string>& names = e->def->rig->skeleton.names;
       const auto it = std::find(names.begin(), names.end(), m.joint);
@@ -537,25 +528,15 @@ bool Session::Handle(const MessageView& view) {
         c.kind = Command::Kind::kClearJointOverride;
       }
       server_.engine().Push(std::move(c));
-      protocol::Ok ok;
-      ok.request_id = m.request_id;
-      Reply(ok);
+      ReplyOk(m.request_id);
       return true;
     }
     case MessageType::kSetIkTarget: {
       protocol::SetIkTarget m;
       if (!Decode(view, m)) return malformed();
-      server_.counters().control_requests.fetch_add(1);
-      if (!controller_) {
-        server_.counters().refused_control.fetch_add(1);
-        ReplyError(m.request_id, ErrorCode::kNotAuthorized, "viewers cannot control entities");
-        return true;
-      }
-      const CatalogEntity* e = catalog->FindEntity(m.entity_id);
-      if (e == nullptr) {
-        ReplyError(m.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(m.entity_id));
-        return true;
-      }
+      if (!MayControl(m.request_id, "control entities")) return true;
+      const CatalogEntity* e = EntityOrReply(*catalog, m.request_id, m.entity_id);
+      if (e == nullptr) return true;
       const int slot = FindTargetSlot(*e->def, m.chain);
       if (slot < 0) {
         ReplyError(m.request_id, ErrorCode::kUnknownJoint,
@@ -582,9 +563,7 @@ bool Session::Handle(const MessageView& view) {
         c.kind = Command::Kind::kClearTarget;
       }
       server_.engine().Push(std::move(c));
-      protocol::Ok ok;
-      ok.request_id = m.request_id;
-      Reply(ok);
+      ReplyOk(m.request_id);
       return true;
     }
     case MessageType::kSubscribe: {
@@ -614,9 +593,7 @@ bool Session::Handle(const MessageView& view) {
       c.entity_ids = std::move(sub.entity_ids);
       server_.engine().Push(std::move(c));
       subscribed_ = true;
-      protocol::Ok ok;
-      ok.request_id = sub.request_id;
-      Reply(ok);
+      ReplyOk(sub.request_id);
       return true;
     }
     case MessageType::kUnsubscribe: {
@@ -627,9 +604,7 @@ bool Session::Handle(const MessageView& view) {
       c.session_id = id_;
       c.entity_ids = std::move(unsub.entity_ids);
       server_.engine().Push(std::move(c));
-      protocol::Ok ok;
-      ok.request_id = unsub.request_id;
-      Reply(ok);
+      ReplyOk(unsub.request_id);
       return true;
     }
     case MessageType::kFrameAck: {
@@ -641,11 +616,8 @@ bool Session::Handle(const MessageView& view) {
     case MessageType::kPoseQuery: {
       protocol::PoseQuery q;
       if (!Decode(view, q)) return malformed();
-      const CatalogEntity* e = catalog->FindEntity(q.entity_id);
-      if (e == nullptr) {
-        ReplyError(q.request_id, ErrorCode::kUnknownEntity, "no entity " + std::to_string(q.entity_id));
-        return true;
-      }
+      const CatalogEntity* e = EntityOrReply(*catalog, q.request_id, q.entity_id);
+      if (e == nullptr) return true;
       protocol::PoseAnswer answer;
       answer.request_id = q.request_id;
       answer.entity_id = q.entity_id;

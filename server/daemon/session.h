@@ -18,6 +18,8 @@
 namespace posecast::daemon {
 
 class Server;
+struct Catalog;
+struct CatalogEntity;
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
@@ -45,6 +47,12 @@ class Session : public std::enable_shared_from_this<Session> {
   template <class M>
   void Reply(const M& message);
   void ReplyError(uint32_t request_id, protocol::ErrorCode code, const std::string& text);
+  void ReplyOk(uint32_t request_id);
+  // Counts a control request; a viewer is answered not_authorized ("viewers cannot `what`").
+  bool MayControl(uint32_t request_id, const char* what);
+  // The entity a request names, or null after answering unknown_entity.
+  const CatalogEntity* EntityOrReply(const Catalog& catalog, uint32_t request_id,
+                                     uint32_t entity_id);
   void DoWrite();
   void ArmWatchdog();
   bool TakeToken();

@@ -163,8 +163,15 @@ TEST(LiveInput, ReplayedButtonChangesThePoseOnTheTickAfterTheReport) {
   // The tick after the report's time; one tick of slack either way for a loaded machine (a
   // tick that starts late reads the report one tick early, a reader thread that wakes late
   // one tick late).
-  EXPECT_GE(changed, expected - 1);
   EXPECT_LE(changed, expected + 1);
+  if (changed < expected - 1) {
+    // Earlier only when the tick thread was preempted between its start and its input read:
+    // it then read the report at a later wall time and the loop skipped the ticks it lost.
+    // Allow exactly as many ticks as the daemon says it skipped.
+    EXPECT_EQ(d.Wait(), 0);
+    const int64_t skipped = Field(d.WaitFor("tick statistics: "), "skipped");
+    EXPECT_GE(changed + skipped, expected - 1) << d.Log();
+  }
 }
 
 TEST(LiveInput, TakeSurvivesKillReplaysBitForBitAndExportsAValidClip) {

@@ -55,6 +55,8 @@ struct Engine::Entity {
   protocol::PoseHistory quantized;
   bool quantized_ok = false;
   mutable BlockCache blocks;  // this tick's compact blocks, shared by subscribers with equal baselines
+
+  protocol::PoseInput RawInput(uint32_t tick) const;  // this tick's pose for a raw block
   bool have_previous = false;
   uint32_t current_tick = 0, previous_tick = 0;
   std::vector<glm::mat4> scratch;
@@ -827,11 +829,7 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
   e.instance->Advance(self.advance_);
   const uint32_t tick = static_cast<uint32_t>(self.tick_);
   e.model = e.placement_matrix * MeshWorld(e.rig->rig->skeleton, e.instance->local_pose());
-  protocol::PoseInput in;
-  in.tick = tick;
-  in.palette = e.instance->palette();
-  in.model = e.model;
-  in.morph_weights = e.morphs;
+  const protocol::PoseInput in = e.RawInput(tick);
   const protocol::QuantizedPose* previous =
       e.have_previous ? e.quantized.Find(e.previous_tick) : nullptr;
   protocol::QuantizedPose* slot = e.quantized.Insert(tick);
@@ -847,16 +845,47 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
 }
 
 namespace {
-BlockKey BlockKeyOf(uint32_t tick, const protocol::Baselines& base, uint32_t a, uint32_t b) {
-  BlockKey key;
+// What a subscriber's compact block of this tick is coded against: its newest acknowledged
+// poses still in the entity's history (none: a keyframe), and the block's cache key.
+protocol::Baselines AckedBaselines(const protocol::PoseHistory& history,
+                                   const protocol::BaselineTracker& tracker, uint32_t tick,
+                                   BlockKey& key) {
+  protocol::Baselines base;
+  uint32_t a = 0, b = 0;
+  bool has_b = false;
+  if (tracker.Newest(a, has_b, b)) {
+    base.a = history.Find(a);
+    base.b = has_b && base.a != nullptr ? history.Find(b) : nullptr;
+  }
+  key = BlockKey{};
   key.tick = tick;
   key.has_a = base.a != nullptr;
   key.has_b = base.b != nullptr;
   key.a = key.has_a ? a : 0;
   key.b = key.has_b ? b : 0;
-  return key;
+  return base;
 }
 }  // namespace
+
+protocol::PoseInput Engine::Entity::RawInput(uint32_t tick) const {
+  protocol::PoseInput in;
+  in.tick = tick;
+  in.palette = instance->palette();
+  in.model = model;
+  in.morph_weights = morphs;
+  return in;
+}
+
+void Engine::PublishFrame(Subscriber& sub, Outbox::Slot* slot, size_t bytes) {
+  if (bytes == 0) {
+    sub.outbox->Abandon(slot);
+    return;
+  }
+  sub.outbox->Publish(slot, bytes);
+  counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+  (sub.encoding == Encoding::kRaw ? counters_.bytes_raw : counters_.bytes_compact)
+      .fetch_add(bytes, std::memory_order_relaxed);
+}
 
 void Engine::Encode(Subscriber& sub, uint32_t tick) {
   const uint64_t dropped = sub.outbox->dropped();
@@ -898,14 +927,7 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
         sub.num_events = 0;
       }
     }
-    if (bytes == 0) {
-      sub.outbox->Abandon(slot);
-      return;
-    }
-    sub.outbox->Publish(slot, bytes);
-    counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
-    (sub.encoding == Encoding::kRaw ? counters_.bytes_raw : counters_.bytes_compact)
-        .fetch_add(bytes, std::memory_order_relaxed);
+    PublishFrame(sub, slot, bytes);
     return;
   }
   size_t pos = 0, message_start = 0;
@@ -933,17 +955,11 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
     size_t written = 0;
     WireError err = WireError::kNotRepresentable;
     if (sub.encoding == Encoding::kCompact && e.quantized_ok) {
-      protocol::Baselines base;
-      uint32_t a = 0, b = 0;
-      bool has_b = false;
-      if (track.tracker.Newest(a, has_b, b)) {
-        base.a = e.quantized.Find(a);
-        base.b = has_b && base.a != nullptr ? e.quantized.Find(b) : nullptr;
-      }
+      BlockKey key;
+      const protocol::Baselines base = AckedBaselines(e.quantized, track.tracker, tick, key);
       const protocol::QuantizedPose* current = e.quantized.Find(tick);
       if (current != nullptr) {
-        err = e.blocks.Write(e.rig->codec, e.id, *current, base, BlockKeyOf(tick, base, a, b),
-                             frame->remaining(), written);
+        err = e.blocks.Write(e.rig->codec, e.id, *current, base, key, frame->remaining(), written);
       }
       if (err == WireError::kNone) {
         track.tracker.OnSent(tick);
@@ -954,12 +970,8 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
       if (sub.encoding == Encoding::kCompact) {
         counters_.raw_fallbacks.fetch_add(1, std::memory_order_relaxed);
       }
-      protocol::PoseInput in;
-      in.tick = tick;
-      in.palette = e.instance->palette();
-      in.model = e.model;
-      in.morph_weights = e.morphs;
-      err = protocol::WriteRawBlock(e.rig->codec, e.id, in, {}, frame->remaining(), written);
+      err = protocol::WriteRawBlock(e.rig->codec, e.id, e.RawInput(tick), {}, frame->remaining(),
+                                    written);
     }
     if (err == WireError::kNone && frame->Commit(written)) continue;
     counters_.encode_errors.fetch_add(1, std::memory_order_relaxed);
@@ -968,14 +980,7 @@ void Engine::Encode(Subscriber& sub, uint32_t tick) {
   // Events ride in the same slot, after the frame: the stream stays one message sequence, and
   // a slow client loses old events with old frames (bounded, never waited on).
   if (sub.num_events > 0) pos += WriteEvents(sub, out.subspan(pos));
-  if (pos == 0) {
-    sub.outbox->Abandon(slot);
-    return;
-  }
-  sub.outbox->Publish(slot, pos);
-  counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
-  (sub.encoding == Encoding::kRaw ? counters_.bytes_raw : counters_.bytes_compact)
-      .fetch_add(pos, std::memory_order_relaxed);
+  PublishFrame(sub, slot, pos);
 }
 
 size_t Engine::WriteEvents(Subscriber& sub, std::span<uint8_t> out) {
@@ -1042,15 +1047,9 @@ size_t Engine::EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out)
     bool ok = false;
     const protocol::QuantizedPose* current = e.quantized_ok ? e.quantized.Find(tick) : nullptr;
     if (sub.encoding == Encoding::kCompact && current != nullptr) {
-      protocol::Baselines base;
-      uint32_t a = 0, b = 0;
-      bool has_b = false;
-      if (track.tracker.Newest(a, has_b, b)) {
-        base.a = e.quantized.Find(a);
-        base.b = has_b && base.a != nullptr ? e.quantized.Find(b) : nullptr;
-      }
-      ok = packer.AddCompact(e.rig->codec, e.id, *current, base, &e.blocks,
-                             BlockKeyOf(tick, base, a, b));
+      BlockKey key;
+      const protocol::Baselines base = AckedBaselines(e.quantized, track.tracker, tick, key);
+      ok = packer.AddCompact(e.rig->codec, e.id, *current, base, &e.blocks, key);
       if (ok) {
         track.tracker.OnSent(tick);
         if (base.a == nullptr) counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
@@ -1060,12 +1059,7 @@ size_t Engine::EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out)
       if (sub.encoding == Encoding::kCompact) {
         counters_.raw_fallbacks.fetch_add(1, std::memory_order_relaxed);
       }
-      protocol::PoseInput in;
-      in.tick = tick;
-      in.palette = e.instance->palette();
-      in.model = e.model;
-      in.morph_weights = e.morphs;
-      ok = packer.AddRaw(e.rig->codec, e.id, in);
+      ok = packer.AddRaw(e.rig->codec, e.id, e.RawInput(tick));
     }
     if (!ok) counters_.encode_errors.fetch_add(1, std::memory_order_relaxed);
   }

@@ -241,6 +241,8 @@ class Engine {
   static void EvaluateOne(void* self, int index);
   void Encode(Subscriber& sub, uint32_t tick);
   size_t EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out);  // udp_frames.h
+  // Publishes `bytes` of the slot (abandons it when empty) and counts the frame.
+  void PublishFrame(Subscriber& sub, Outbox::Slot* slot, size_t bytes);
   void SyncSubscriberTrackers(Subscriber& sub);
   void PublishCatalogLocked(std::vector<CatalogEntity> entities);
   void Log(const char* format, ...) __attribute__((format(printf, 2, 3)));

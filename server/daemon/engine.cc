@@ -23,6 +23,17 @@ namespace {
 constexpr size_t kEventWireBytes = 4 + 4 + 4 + 1 + 2 + protocol::kMaxNameBytes;
 constexpr size_t kEventsBound =
     protocol::kMessageHeaderBytes + 2 + kEventQueuePerSubscriber * kEventWireBytes;
+
+// Upper bound of one subscriber's slot: raw blocks (the compact fallback) for every entity,
+// plus the Events message of a full event queue. The control side reserves it in the outboxes
+// before an entity joins; the tick asks for it in Acquire.
+size_t EntityFrameBytes(const protocol::RigCodec& codec) {
+  return 2 * (32 + 48 * static_cast<size_t>(codec.num_joints() + 1) +
+              4 * static_cast<size_t>(codec.num_morph_weights));
+}
+size_t FrameBytesBound(size_t entity_bytes, size_t entities) {
+  return 64 + entity_bytes + 16 * (entities / protocol::kMaxBlocksPerFrame + 1) + kEventsBound;
+}
 }  // namespace
 
 // Identity and the captured state of an entity for the state writer. The metadata is fixed at
@@ -436,6 +447,7 @@ CreateResult Engine::Create(const EntityConfig& config, const CreateOptions& opt
   const auto at = std::lower_bound(entities.begin(), entities.end(), id,
                                    [](const CatalogEntity& x, uint32_t v) { return x.id < v; });
   entities.insert(at, std::move(ce));
+  ReserveOutboxesLocked(entities);
   PublishCatalogLocked(std::move(entities));
   // Same queue as the session's later commands for this id: they apply after the entity.
   Command c;
@@ -511,6 +523,18 @@ bool Engine::Reconfigure(const DaemonConfig& config) {
   return ok;
 }
 
+void Engine::ReserveOutboxesLocked(const std::vector<CatalogEntity>& entities) {
+  size_t bytes = 0;
+  for (const CatalogEntity& e : entities) {
+    if (e.rig_asset) bytes += EntityFrameBytes(e.rig_asset->codec);
+  }
+  const size_t bound = FrameBytesBound(bytes, entities.size());
+  std::erase_if(outboxes_, [](const std::weak_ptr<Outbox>& o) { return o.expired(); });
+  for (const std::weak_ptr<Outbox>& weak : outboxes_) {
+    if (const std::shared_ptr<Outbox> o = weak.lock()) o->Reserve(bound);
+  }
+}
+
 void Engine::PublishCatalogLocked(std::vector<CatalogEntity> entities) {
   auto c = std::make_shared<Catalog>();
   c->rigs = rigs_;
@@ -545,7 +569,17 @@ std::shared_ptr<Engine::Subscriber> Engine::PrepareSubscriber(Command& c) {
 
 void Engine::Push(Command command) {
   CollectRetired();
-  if (command.kind == Command::Kind::kSubscribe) command.prepared = PrepareSubscriber(command);
+  if (command.kind == Command::Kind::kSubscribe) {
+    command.prepared = PrepareSubscriber(command);
+    if (command.outbox) {
+      std::lock_guard<std::mutex> lock(control_mutex_);
+      const bool known = std::any_of(outboxes_.begin(), outboxes_.end(), [&](const auto& o) {
+        return o.lock() == command.outbox;
+      });
+      if (!known) outboxes_.push_back(command.outbox);
+      ReserveOutboxesLocked(catalog()->entities);
+    }
+  }
   std::lock_guard<std::mutex> lock(command_mutex_);
   pending_.push_back(std::move(command));
 }
@@ -754,15 +788,9 @@ void Engine::ApplyCommands() {
   }
   applying_.clear();
   if (entities_changed) {
-    // Upper bound of one subscriber's slot: raw blocks (the compact fallback) for every entity,
-    // plus the Events message of a full event queue.
-    size_t bound = 64;
-    for (const auto& x : entities_) {
-      bound += 2 * (32 + 48 * static_cast<size_t>(x->rig->codec.num_joints() + 1) +
-                    4 * static_cast<size_t>(x->rig->codec.num_morph_weights));
-    }
-    bound += 16 * (entities_.size() / protocol::kMaxBlocksPerFrame + 1);
-    frame_bytes_bound_ = bound + kEventsBound;
+    size_t bytes = 0;
+    for (const auto& x : entities_) bytes += EntityFrameBytes(x->rig->codec);
+    frame_bytes_bound_ = FrameBytesBound(bytes, entities_.size());
     counters_.entities.store(static_cast<int64_t>(entities_.size()));
   }
   int64_t subs = 0;

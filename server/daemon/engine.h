@@ -245,6 +245,8 @@ class Engine {
   void PublishFrame(Subscriber& sub, Outbox::Slot* slot, size_t bytes);
   void SyncSubscriberTrackers(Subscriber& sub);
   void PublishCatalogLocked(std::vector<CatalogEntity> entities);
+  // Grows every subscriber's frame slots to the bound of `entities` before the tick needs it.
+  void ReserveOutboxesLocked(const std::vector<CatalogEntity>& entities);
   void Log(const char* format, ...) __attribute__((format(printf, 2, 3)));
 
   Clock& clock_;
@@ -257,6 +259,7 @@ class Engine {
   std::vector<std::shared_ptr<const LoadedRig>> rigs_;
   std::vector<GraphEntry> graphs_;  // never shrinks: event names point into these graphs
   uint32_t next_id_ = 1;
+  std::vector<std::weak_ptr<Outbox>> outboxes_;  // of subscribe commands, for ReserveOutboxesLocked
   // Tick side (capacities reserved up front).
   std::vector<std::shared_ptr<Entity>> entities_;
   std::vector<std::shared_ptr<Subscriber>> subscribers_;

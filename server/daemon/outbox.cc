@@ -1,5 +1,7 @@
 #include "server/daemon/outbox.h"
 
+#include <algorithm>
+
 namespace posecast::daemon {
 
 Outbox::Outbox(int frame_slots, int ack_capacity)
@@ -32,6 +34,15 @@ Outbox::Slot* Outbox::Acquire(size_t bytes) {
   return chosen;
 }
 
+void Outbox::Reserve(size_t bytes) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  reserve_ = std::max(reserve_, bytes);
+  for (Slot& s : slots_) {
+    const bool idle = s.state == Slot::State::kFree || s.state == Slot::State::kQueued;
+    if (idle && s.data.size() < reserve_) s.data.resize(reserve_);
+  }
+}
+
 void Outbox::Publish(Slot* slot, size_t size) {
   std::lock_guard<std::mutex> lock(mutex_);
   slot->size = size;
@@ -58,6 +69,7 @@ Outbox::Slot* Outbox::TakeOldest() {
 void Outbox::Release(Slot* slot) {
   std::lock_guard<std::mutex> lock(mutex_);
   slot->state = Slot::State::kFree;
+  if (slot->data.size() < reserve_) slot->data.resize(reserve_);  // I/O thread: may allocate
 }
 
 bool Outbox::HasQueued() {

@@ -30,6 +30,10 @@ class Outbox {
   // Overwrites the oldest queued frame when none is free (counted in dropped()). Null only when
   // every slot is being filled or written.
   Slot* Acquire(size_t bytes);
+  // Control thread, before the entity set grows: slots not being filled or written grow to
+  // `bytes` now, the others when the writer releases them, so the tick's Acquire does not
+  // have to.
+  void Reserve(size_t bytes);
   void Publish(Slot* slot, size_t size);
   void Abandon(Slot* slot);
 
@@ -50,6 +54,7 @@ class Outbox {
   std::mutex mutex_;
   std::vector<Slot> slots_;
   uint64_t next_seq_ = 1;
+  size_t reserve_ = 0;
   std::vector<protocol::FrameAckEntry> acks_;
   size_t ack_head_ = 0, ack_count_ = 0;
   std::atomic<uint64_t> dropped_{0};

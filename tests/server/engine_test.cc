@@ -557,23 +557,20 @@ TEST(Engine, StructuralChangesEventsAndStateCapturesDoNotAllocateOnTheTickThread
     compact->PushAcks(acks);
     if (t % 30 == 5 && f.engine->CollectSnapshot()) ++collected;  // the writer thread's share
   };
-  // Warm-up, with one entity created and destroyed so the frame slots have grown to two entities.
-  EntityConfig extra;
-  extra.id = "warm";
-  ASSERT_NE(f.engine->Create(extra, {}).id, 0u);
-  for (int t = 0; t < 70; ++t) step(t);
-  ASSERT_TRUE(f.engine->DestroyEntity(f.engine->FindEntityByName("warm")));
-  step(70);
+  // Warm-up with the one entity only: the frame slots for two entities are reserved by
+  // Create on the control side (Outbox::Reserve), not grown by the tick.
+  for (int t = 0; t <= 70; ++t) step(t);
   tick_allocations = 0;
   for (int t = 71; t < 671; ++t) {
     // Names via append: GCC 12 misreports `"e" + std::to_string(t)` under -Wrestrict.
     std::string name = "e";
-    if (t % 50 == 0) {
+    // Off the re-subscribe ticks, so the frame slots' growth is Create's doing.
+    if (t % 50 == 10) {
       EntityConfig e;
       e.id = name.append(std::to_string(t));
       ASSERT_NE(f.engine->Create(e, {}).id, 0u);  // built here, inserted by the next tick
     }
-    if (t % 50 == 20) {
+    if (t % 50 == 30 && t > 110) {
       name.append(std::to_string(t - 20));
       ASSERT_TRUE(f.engine->DestroyEntity(f.engine->FindEntityByName(name)));
     }

@@ -1112,6 +1112,10 @@ void Engine::RunTick(int64_t tick, int advance) {
 }
 
 void Engine::Run(const std::atomic<bool>& stop, int64_t duration_ns) {
+  struct NoWaitLogging {
+    NoWaitLogging() { LogRing::SetThisThreadNoWait(true); }
+    ~NoWaitLogging() { LogRing::SetThisThreadNoWait(false); }
+  } no_wait_logging;
   const int64_t start = clock_.NowNs();
   start_ns_.store(start, std::memory_order_release);
   TickScheduler scheduler(start, period_ns_);

@@ -16,6 +16,12 @@ LogRing::~LogRing() {
   thread_.join();
 }
 
+namespace {
+thread_local bool no_wait_thread = false;
+}  // namespace
+
+void LogRing::SetThisThreadNoWait(bool no_wait) { no_wait_thread = no_wait; }
+
 void LogRing::Printf(const char* format, ...) {
   va_list args;
   va_start(args, format);
@@ -28,11 +34,16 @@ void LogRing::VPrintf(const char* format, va_list args) {
   int n = std::vsnprintf(line, sizeof(line), format, args);
   if (n < 0) return;
   n = std::min(n, kLineBytes - 1);
-  // try_lock: a producer (the tick) never waits on the drain thread or another producer for
-  // long; a few attempts cover the short critical sections of the other side.
+  // try_lock on the tick: it never waits on the drain thread or another producer (which may be
+  // preempted inside its short critical section); a few attempts cover the usual case.
   std::unique_lock<std::mutex> lock(mutex_, std::defer_lock);
   bool locked = false;
-  for (int attempt = 0; attempt < 64 && !locked; ++attempt) locked = lock.try_lock();
+  if (no_wait_thread) {
+    for (int attempt = 0; attempt < 64 && !locked; ++attempt) locked = lock.try_lock();
+  } else {
+    lock.lock();
+    locked = true;
+  }
   if (!locked || head_ - tail_ >= kLines) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return;

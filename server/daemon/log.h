@@ -1,6 +1,8 @@
 // Structured log lines that never block the tick: producers format into a bounded ring of
-// fixed-size lines (no allocation), a separate thread drains it to stderr. When the ring is full
-// or contended the line is dropped and counted. Line shape:
+// fixed-size lines (no allocation), a separate thread drains it to stderr. On the tick thread
+// (SetThisThreadNoWait) a contended or full ring drops the line and counts it; every other
+// thread waits for the short critical section, so startup lines such as the controller token
+// are never lost on a loaded machine. Line shape:
 //   posecastd: <level> <event> key=value ...      (events)
 //   posecastd: <free text>                        (startup lines such as "listening on H:P")
 #pragma once
@@ -26,8 +28,12 @@ class LogRing {
   LogRing(const LogRing&) = delete;
   LogRing& operator=(const LogRing&) = delete;
 
-  // printf-style; the text is truncated to kLineBytes. Safe from any thread, never waits.
+  // printf-style; the text is truncated to kLineBytes. Safe from any thread; never waits on a
+  // thread marked no-wait.
   void Printf(const char* format, ...) __attribute__((format(printf, 2, 3)));
+  // While set, the calling thread (the tick) only try-locks the ring: it drops a line rather
+  // than wait.
+  static void SetThisThreadNoWait(bool no_wait);
   void VPrintf(const char* format, va_list args);
   // Blocks until every line accepted so far is written (startup, shutdown and tests only).
   void Flush();

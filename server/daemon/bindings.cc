@@ -170,7 +170,10 @@ void ParseBinding(BindingParser& p, const toml::table& table, const std::string&
     }
   }
   using K = BindingConfig::Kind;
-  for (auto&& [key_node, node] : table) {
+  for (auto&& entry : table) {
+    // Not a structured binding: clang 14 cannot capture one in the lambda below.
+    const auto& key_node = entry.first;
+    auto& node = entry.second;
     const std::string key(key_node.str());
     const std::string at = place + "." + key;
     auto only = [&](std::initializer_list<K> kinds) {

@@ -1,18 +1,37 @@
 #include "protocol/datagram.h"
 
+#include <zlib.h>
+
+#include <algorithm>
+
 namespace posecast::protocol {
 
-bool WriteDatagramHeader(const DatagramHeader& h, std::span<uint8_t> out) {
-  if (out.size() < kDatagramHeaderBytes) return false;
-  ByteWriter w(out.first(kDatagramHeaderBytes));
+uint32_t DatagramChecksum(std::span<const uint8_t> d) {
+  static const uLong id_crc = crc32_z(0, kDatagramProtocolId.data(), kDatagramProtocolId.size());
+  uLong crc = id_crc;
+  const size_t skip_end = kDatagramChecksumOffset + 4;
+  crc = crc32_z(crc, d.data(), std::min(d.size(), kDatagramChecksumOffset));
+  if (d.size() > skip_end) crc = crc32_z(crc, d.data() + skip_end, d.size() - skip_end);
+  return static_cast<uint32_t>(crc);
+}
+
+bool SealDatagram(const DatagramHeader& h, std::span<uint8_t> datagram) {
+  if (datagram.size() < kDatagramHeaderBytes || datagram.size() > kMaxDatagramBytes) return false;
+  ByteWriter w(datagram.first(kDatagramHeaderBytes));
   uint8_t magic0 = kDatagramMagic0, magic1 = kDatagramMagic1, version = kDatagramVersion;
   uint8_t type = static_cast<uint8_t>(h.type);
+  uint32_t checksum_placeholder = 0;
   uint16_t seq = h.sequence, ack = h.ack;
   uint32_t bits = h.ack_bits;
-  return w.Uint<uint8_t>(magic0, 0, 255) && w.Uint<uint8_t>(magic1, 0, 255) &&
-         w.Uint<uint8_t>(version, 0, 255) && w.Uint<uint8_t>(type, 1, 4) &&
-         w.Uint<uint16_t>(seq, 0, 0xFFFF) && w.Uint<uint16_t>(ack, 0, 0xFFFF) &&
-         w.Uint<uint32_t>(bits, 0, 0xFFFFFFFFu);
+  if (!(w.Uint<uint8_t>(magic0, 0, 255) && w.Uint<uint8_t>(magic1, 0, 255) &&
+        w.Uint<uint8_t>(version, 0, 255) && w.Uint<uint8_t>(type, 1, 4) &&
+        w.Uint<uint32_t>(checksum_placeholder, 0, 0) && w.Uint<uint16_t>(seq, 0, 0xFFFF) &&
+        w.Uint<uint16_t>(ack, 0, 0xFFFF) && w.Uint<uint32_t>(bits, 0, 0xFFFFFFFFu))) {
+    return false;
+  }
+  uint32_t checksum = DatagramChecksum(datagram);
+  ByteWriter c(datagram.subspan(kDatagramChecksumOffset, 4));
+  return c.Uint<uint32_t>(checksum, 0, 0xFFFFFFFFu);
 }
 
 WireError ReadDatagram(std::span<const uint8_t> d, DatagramHeader& header,
@@ -21,8 +40,12 @@ WireError ReadDatagram(std::span<const uint8_t> d, DatagramHeader& header,
   if (d.size() < kDatagramHeaderBytes) return WireError::kTruncated;
   if (d[0] != kDatagramMagic0 || d[1] != kDatagramMagic1) return WireError::kBadMagic;
   if (d[2] != kDatagramVersion) return WireError::kUnsupportedVersion;
+  ByteReader r(d.subspan(kDatagramChecksumOffset, kDatagramHeaderBytes - kDatagramChecksumOffset));
+  uint32_t checksum = 0;
+  r.Uint<uint32_t>(checksum, 0, 0xFFFFFFFFu);
+  // Before any other field is believed: a damaged type byte is a damaged datagram.
+  if (checksum != DatagramChecksum(d)) return WireError::kBadChecksum;
   if (d[3] < 1 || d[3] > 4) return WireError::kUnknownType;
-  ByteReader r(d.subspan(4, 8));
   DatagramHeader h;
   h.type = static_cast<DatagramType>(d[3]);
   r.Uint<uint16_t>(h.sequence, 0, 0xFFFF);

@@ -1,8 +1,9 @@
-// UDP datagrams (PROTOCOL.md §8): a 12-byte header (protocol id, version, type, sequence, ack,
-// ack bits) and a typed payload, never more than 1200 bytes in all. Frame datagrams carry a
+// UDP datagrams (PROTOCOL.md §8): a 16-byte header (magic, version, type, checksum, sequence,
+// ack, ack bits) and a typed payload, never more than 1200 bytes in all. Frame datagrams carry a
 // frame body (frame.h) whose blocks each decode on their own.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -13,10 +14,15 @@
 namespace posecast::protocol {
 
 inline constexpr size_t kMaxDatagramBytes = 1200;
-inline constexpr size_t kDatagramHeaderBytes = 12;
+inline constexpr size_t kDatagramHeaderBytes = 16;
 inline constexpr uint8_t kDatagramMagic0 = 'P';
 inline constexpr uint8_t kDatagramMagic1 = 'C';
-inline constexpr uint8_t kDatagramVersion = 1;
+// Version 1 had no checksum; a version-2 receiver drops it (unsupported_version).
+inline constexpr uint8_t kDatagramVersion = 2;
+inline constexpr size_t kDatagramChecksumOffset = 4;
+// Keys the checksum: datagrams of another protocol that happen to share the header shape fail
+// it (the netcode/Gaffer "protocol id" idea; not authentication, which the tokens provide).
+inline constexpr std::array<uint8_t, 8> kDatagramProtocolId = {'p', 'o', 's', 'e', 'c', 'a', 's', 't'};
 inline constexpr size_t kMinBindBytes = 64;  // a bind request is padded to this size
 
 enum class DatagramType : uint8_t {
@@ -50,9 +56,14 @@ struct DatagramFrameAck {
 };
 inline constexpr size_t kMaxDatagramAcks = 64;
 
-// Writes the header into out[0..12); false when out is shorter.
-bool WriteDatagramHeader(const DatagramHeader& header, std::span<uint8_t> out);
-// Checks size (12..1200), protocol id, version and type; payload borrows the rest.
+// CRC-32 (IEEE 802.3, zlib's crc32) of kDatagramProtocolId followed by every byte of the
+// datagram except the 4 checksum bytes. Catches what UDP's 16-bit sum lets through (swapped
+// words, several flipped bits, stale bytes from a broken middlebox) before any field is trusted.
+uint32_t DatagramChecksum(std::span<const uint8_t> datagram);
+// Writes the header into datagram[0..16) and the checksum over all of `datagram`, which must be
+// the whole datagram with its payload already in place (16..1200 bytes; false otherwise).
+bool SealDatagram(const DatagramHeader& header, std::span<uint8_t> datagram);
+// Checks size (16..1200), magic, version, checksum and type; payload borrows the rest.
 WireError ReadDatagram(std::span<const uint8_t> datagram, DatagramHeader& header,
                        std::span<const uint8_t>& payload);
 

@@ -40,6 +40,8 @@ const char* ToString(WireError error) {
       return "not_representable";
     case WireError::kBadPadding:
       return "bad_padding";
+    case WireError::kBadChecksum:
+      return "bad_checksum";
   }
   return "unknown_wire_error";
 }

@@ -33,6 +33,7 @@ enum class WireError : uint8_t {
   kInvalidRig = 13,         // rig codec table inconsistent (parents, order, steps)
   kNotRepresentable = 14,   // encoder: pose outside what compact can carry within its bound
   kBadPadding = 15,         // nonzero bits after the last field of a bit-packed payload
+  kBadChecksum = 16,        // datagram checksum does not match its bytes (damaged in transit)
 };
 const char* ToString(WireError error);
 

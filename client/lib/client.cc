@@ -623,8 +623,9 @@ void Client::BeginUdpBind() {
   h.sequence = tx_sequence_++;
   protocol::DatagramBind bind{session_id_, cookie_};
   const size_t n = protocol::WriteBind(bind, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
-  if (n == 0 || !protocol::WriteDatagramHeader(h, out)) return;
-  SendUdp(std::span<const uint8_t>(out.data(), protocol::kDatagramHeaderBytes + n));
+  const std::span<uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + n);
+  if (n == 0 || !protocol::SealDatagram(h, datagram)) return;
+  SendUdp(datagram);
   next_bind_ns_ = clock_->NowNs() + 100'000'000;
 }
 
@@ -643,8 +644,9 @@ void Client::SendUdpAcks() {
     h.ack = rx_window_.newest();
     h.ack_bits = rx_window_.ack_bits();
     const size_t size = protocol::WriteFrameAck(udp_ack_, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
-    if (size == 0 || !protocol::WriteDatagramHeader(h, out)) return;
-    SendUdp(std::span<const uint8_t>(out.data(), protocol::kDatagramHeaderBytes + size));
+    const std::span<uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + size);
+    if (size == 0 || !protocol::SealDatagram(h, datagram)) return;
+    SendUdp(datagram);
     ++udp_stats_.acks_sent;
     at += n;
   } while (at < ack_.acks.size());
@@ -673,8 +675,9 @@ bool Client::HandleDatagram(std::span<const uint8_t> datagram) {
   udp_stats_.bytes += datagram.size();
   protocol::DatagramHeader header;
   std::span<const uint8_t> payload;
-  if (protocol::ReadDatagram(datagram, header, payload) != WireError::kNone) {
+  if (const WireError err = protocol::ReadDatagram(datagram, header, payload); err != WireError::kNone) {
     ++udp_stats_.rejected;
+    udp_stats_.damaged += err == WireError::kBadChecksum;
     return false;
   }
   if (!rx_window_.IsNew(header.sequence)) {

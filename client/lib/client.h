@@ -167,6 +167,7 @@ class Client {
   PlayoutDelay& playout() { return playout_; }
   struct UdpStats {
     uint64_t datagrams = 0, bytes = 0, rejected = 0, replayed = 0, acks_sent = 0;
+    uint64_t damaged = 0;  // checksum failed (among rejected)
   };
   const UdpStats& udp_stats() const { return udp_stats_; }
 

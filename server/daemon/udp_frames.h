@@ -1,8 +1,8 @@
 // The tick thread's side of UDP streaming: packs one subscriber's blocks for a tick into frame
 // datagrams (PROTOCOL.md §8) of at most 1200 bytes, splitting an entity whose block does not fit
 // into joint-range pieces (§6) coded against the same baselines. The result fills an outbox slot
-// as records [u16 length][datagram]; each datagram's 12-byte header is left for the network
-// thread, which stamps sequence, ack and ack bits when it sends (nothing is retransmitted).
+// as records [u16 length][datagram]; each datagram's 16-byte header is left for the network
+// thread, which stamps sequence, ack, ack bits and the checksum when it sends (nothing is retransmitted).
 #pragma once
 
 #include <cstddef>

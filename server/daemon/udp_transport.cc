@@ -162,8 +162,9 @@ void UdpCore::OnDatagram(const UdpEndpoint& from, std::span<const uint8_t> bytes
   }
   protocol::DatagramHeader header;
   std::span<const uint8_t> payload;
-  if (protocol::ReadDatagram(bytes, header, payload) != WireError::kNone) {
+  if (const WireError err = protocol::ReadDatagram(bytes, header, payload); err != WireError::kNone) {
     counters_.rejected_malformed.fetch_add(1, std::memory_order_relaxed);
+    if (err == WireError::kBadChecksum) counters_.rejected_damaged.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   switch (header.type) {
@@ -226,8 +227,8 @@ void UdpCore::OnBind(const UdpEndpoint& from, std::span<const uint8_t> payload, 
   ack.session_id = peer.session_id;
   ack.address_token = keys_.AddressToken(peer.session_id, from);
   const size_t n = protocol::WriteBindAck(ack, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
-  if (n == 0 || !protocol::WriteDatagramHeader(h, out)) return;
-  const std::span<const uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + n);
+  const std::span<uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + n);
+  if (n == 0 || !protocol::SealDatagram(h, datagram)) return;
   bool sent = false;
   if (is_proven_address) {
     sent = sink.SendTo(from, datagram);
@@ -307,7 +308,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
         h.sequence = peer.next_sequence++;
         h.ack = peer.received.newest();
         h.ack_bits = peer.received.ack_bits();
-        protocol::WriteDatagramHeader(h, datagram);
+        protocol::SealDatagram(h, datagram);
         if (sink.SendTo(peer.address, datagram)) {
           counters_.datagrams_sent.fetch_add(1, std::memory_order_relaxed);
           counters_.bytes_sent.fetch_add(datagram.size(), std::memory_order_relaxed);
@@ -339,6 +340,7 @@ std::string UdpCore::MetricsText() const {
       << "posecast_udp_rejected_total{reason=\"unknown\"} " << c.rejected_unknown.load() << "\n"
       << "posecast_udp_rejected_total{reason=\"replay\"} " << c.rejected_replay.load() << "\n"
       << "posecast_udp_rejected_total{reason=\"spoofed\"} " << c.rejected_spoofed.load() << "\n";
+  metric("posecast_udp_damaged_total", "UDP datagrams whose checksum failed (among the malformed).", c.rejected_damaged.load());
   metric("posecast_udp_binds_total", "Valid UDP binds received.", c.binds.load());
   metric("posecast_udp_bind_acks_withheld_total", "Bind answers withheld by the amplification bound.", c.bind_acks_withheld.load());
   metric("posecast_udp_addresses_proven_total", "UDP addresses proven (address token echoed).", c.addresses_proven.load());

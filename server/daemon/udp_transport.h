@@ -61,6 +61,7 @@ class DatagramSink {
 struct UdpCounters {
   std::atomic<uint64_t> received{0}, received_bytes{0};
   std::atomic<uint64_t> rejected_malformed{0};  // failed §9.1
+  std::atomic<uint64_t> rejected_damaged{0};    // checksum mismatch (also counted as malformed)
   std::atomic<uint64_t> rejected_unknown{0};    // bad cookie / unknown session / unbound source
   std::atomic<uint64_t> rejected_replay{0};     // sequence already seen or too old
   std::atomic<uint64_t> rejected_spoofed{0};    // wrong address token for that source

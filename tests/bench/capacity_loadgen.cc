@@ -299,8 +299,9 @@ void SendUdpAcks(Session& s, std::span<const proto::FrameAckEntry> acks) {
     h.ack_bits = s.rx_window.ack_bits();
     const size_t size =
         proto::WriteFrameAck(s.udp_ack, std::span<uint8_t>(out).subspan(proto::kDatagramHeaderBytes));
-    if (size == 0 || !proto::WriteDatagramHeader(h, out)) return;
-    ::send(s.udp_fd, out.data(), proto::kDatagramHeaderBytes + size, MSG_DONTWAIT);
+    const std::span<uint8_t> datagram(out.data(), proto::kDatagramHeaderBytes + size);
+    if (size == 0 || !proto::SealDatagram(h, datagram)) return;
+    ::send(s.udp_fd, datagram.data(), datagram.size(), MSG_DONTWAIT);
     at += n;
   } while (at < acks.size());
   s.last_udp_send_ns = NowNs();
@@ -323,8 +324,9 @@ bool BindUdp(const Options& o, Session& s, const proto::HelloAnswer& answer, std
     h.sequence = s.tx_sequence++;
     const proto::DatagramBind bind{answer.session_id, answer.udp_cookie};
     const size_t n = proto::WriteBind(bind, std::span<uint8_t>(out).subspan(proto::kDatagramHeaderBytes));
-    if (n == 0 || !proto::WriteDatagramHeader(h, out)) break;
-    ::send(s.udp_fd, out.data(), proto::kDatagramHeaderBytes + n, MSG_DONTWAIT);
+    const std::span<uint8_t> datagram(out.data(), proto::kDatagramHeaderBytes + n);
+    if (n == 0 || !proto::SealDatagram(h, datagram)) break;
+    ::send(s.udp_fd, datagram.data(), datagram.size(), MSG_DONTWAIT);
     pollfd p{s.udp_fd, POLLIN, 0};
     if (::poll(&p, 1, 100) <= 0) continue;
     std::array<uint8_t, proto::kMaxDatagramBytes> in{};

@@ -6,6 +6,8 @@
 //   BM_Encode:  ns per joint to quantise (compact) + write one block against two baselines.
 //   BM_QuantizePose / BM_WriteCompactBlock: the per-entity and per-client halves of BM_Encode.
 //   BM_Decode:  ns per joint to decode that block + rebuild the palette.
+//   BM_SealDatagram / BM_CheckDatagram: the datagram checksum (PROTOCOL.md §8) per datagram of
+//               64, 400 and 1200 bytes, sender and receiver side (counter ns_per_datagram).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -15,6 +17,7 @@
 #include <string>
 
 #include "anim/default_rig/default_character.h"
+#include "protocol/datagram.h"
 #include "tests/protocol/asset_rig.h"
 #include "tests/protocol/stream_sim.h"
 
@@ -248,6 +251,34 @@ void BM_RawRoundTrip(benchmark::State& state) {
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_RawRoundTrip)->DenseRange(0, 2);
+
+// The checksum runs once per datagram on the daemon's network thread (never on the tick).
+void BM_SealDatagram(benchmark::State& state) {
+  std::vector<uint8_t> d(static_cast<size_t>(state.range(0)), 0x5A);
+  DatagramHeader h;
+  for (auto _ : state) {
+    ++h.sequence;
+    benchmark::DoNotOptimize(SealDatagram(h, d));
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns_per_datagram"] = benchmark::Counter(
+      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_SealDatagram)->Arg(64)->Arg(400)->Arg(1200);
+
+void BM_CheckDatagram(benchmark::State& state) {
+  std::vector<uint8_t> d(static_cast<size_t>(state.range(0)), 0x5A);
+  DatagramHeader h;
+  SealDatagram(h, d);
+  std::span<const uint8_t> payload;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(ReadDatagram(d, h, payload));
+    benchmark::ClobberMemory();
+  }
+  state.counters["ns_per_datagram"] = benchmark::Counter(
+      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_CheckDatagram)->Arg(64)->Arg(400)->Arg(1200);
 
 }  // namespace
 

@@ -1,19 +1,23 @@
 // Fuzzes the UDP datagram header and every datagram payload parser; frame datagrams go on to
-// the block decoders with the fixed rig of fuzz_protocol_fixture.h.
+// the block decoders with the fixed rig of fuzz_protocol_fixture.h. Each input is read twice:
+// as it came (almost every mutation fails the checksum, which must be refused) and with its
+// checksum made right, so the mutations also reach the payload decoders behind it.
+#include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
 #include "protocol/datagram.h"
 #include "tests/fuzz/fuzz_protocol_fixture.h"
 
-extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  using namespace posecast::protocol;
-  static fuzzing::Receiver receiver;
+namespace {
+
+using namespace posecast::protocol;
+
+void ReadAll(std::span<const uint8_t> datagram, fuzzing::Receiver& receiver) {
   DatagramHeader header;
   std::span<const uint8_t> payload;
-  if (ReadDatagram(std::span<const uint8_t>(data, size), header, payload) != WireError::kNone) {
-    return 0;
-  }
+  if (ReadDatagram(datagram, header, payload) != WireError::kNone) return;
   switch (header.type) {
     case DatagramType::kBind: {
       DatagramBind bind;
@@ -36,5 +40,24 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       receiver.DecodeFrame(payload);
       break;
   }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static fuzzing::Receiver receiver;
+  const std::span<const uint8_t> input(data, size);
+  ReadAll(input, receiver);
+  if (size < kDatagramHeaderBytes || size > kMaxDatagramBytes) return 0;
+  static std::array<uint8_t, kMaxDatagramBytes> fixed;
+  std::copy(data, data + size, fixed.begin());
+  const std::span<uint8_t> d(fixed.data(), size);
+  const uint32_t checksum = DatagramChecksum(d);
+  for (size_t i = 0; i < 4; ++i) d[kDatagramChecksumOffset + i] = static_cast<uint8_t>(checksum >> (8 * i));
+  DatagramHeader header;
+  std::span<const uint8_t> payload;
+  const WireError err = ReadDatagram(d, header, payload);
+  if (err == WireError::kBadChecksum) __builtin_trap();  // the checksum was just made right
+  ReadAll(d, receiver);
   return 0;
 }

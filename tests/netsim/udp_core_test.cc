@@ -39,8 +39,8 @@ std::vector<uint8_t> BindDatagram(uint64_t session, const protocol::UdpCookie& c
   protocol::DatagramHeader h;
   h.type = DatagramType::kBind;
   h.sequence = seq;
-  protocol::WriteDatagramHeader(h, d);
   protocol::WriteBind({session, cookie}, std::span<uint8_t>(d).subspan(protocol::kDatagramHeaderBytes));
+  protocol::SealDatagram(h, d);
   return d;
 }
 
@@ -50,12 +50,12 @@ std::vector<uint8_t> FrameAckDatagram(const protocol::UdpCookie& token, uint16_t
   protocol::DatagramHeader h;
   h.type = DatagramType::kFrameAck;
   h.sequence = seq;
-  protocol::WriteDatagramHeader(h, d);
   protocol::DatagramFrameAck a;
   a.cookie = token;
   a.acks = std::move(acks);
   const size_t n = protocol::WriteFrameAck(a, std::span<uint8_t>(d).subspan(protocol::kDatagramHeaderBytes));
   d.resize(protocol::kDatagramHeaderBytes + n);
+  protocol::SealDatagram(h, d);
   return d;
 }
 
@@ -171,6 +171,24 @@ TEST_F(CoreFixture, FramesFlowOnlyAfterTheAddressTokenComesBackFromThatAddress) 
   PublishFrames(*outbox, 102, 1);
   core.Flush(now + 4 * kSecond, sink);
   EXPECT_TRUE(sink.sent.empty());
+}
+
+// A frame_ack damaged on the way (valid token inside) is refused by its checksum: its acks are
+// not taken, so no baseline is believed that the client may not hold.
+TEST_F(CoreFixture, ADamagedFrameAckIsRefusedAndItsAcksAreNotTaken) {
+  const UdpEndpoint client = Ep("127.0.0.1", 4000);
+  const protocol::UdpCookie token = Prove(client);
+  std::array<protocol::FrameAckEntry, 8> drained{};
+  outbox->DrainAcks(drained);
+  std::vector<uint8_t> d = FrameAckDatagram(token, 2, {{7, 100}, {7, 101}});
+  d[d.size() - 3] ^= 0x04;  // one bit of the last ack's tick
+  Receive(client, d);
+  EXPECT_EQ(core.counters().rejected_damaged.load(), 1u);
+  EXPECT_EQ(outbox->DrainAcks(drained), 0u);
+  d[d.size() - 3] ^= 0x04;  // the same datagram undamaged is taken
+  Receive(client, d);
+  ASSERT_EQ(outbox->DrainAcks(drained), 2u);
+  EXPECT_EQ(drained[1].tick, 101u);
 }
 
 TEST_F(CoreFixture, GarbageAndUnknownCookiesGetNoAnswerAndChangeNothing) {
@@ -290,7 +308,7 @@ TEST(UdpFramePacker, SplitsOversizedBlocksIntoPiecesThatCoverEveryJointWithin120
     ++datagrams;
     EXPECT_LE(d.size(), kLimit);
     protocol::DatagramHeader h;
-    ASSERT_TRUE(protocol::WriteDatagramHeader(h, d));  // the network thread's part
+    ASSERT_TRUE(protocol::SealDatagram(h, d));  // the network thread's part
     std::span<const uint8_t> payload;
     ASSERT_EQ(protocol::ReadDatagram(d, h, payload), protocol::WireError::kNone);
     protocol::FrameView frame;

@@ -2,9 +2,10 @@
 // daemon's UDP rules (UdpCore) stream the demo entity to the real client library (HandleDatagram,
 // no sockets) through fault-injecting links (netsim/link.h) in both directions. Seeds fixed, so
 // every run is the same. Stated bounds (asserted):
-//   - 10% loss and 50 ± 30 ms one-way delay both ways: every delivered datagram decodes (or, in
-//     the corruption run, is rejected cleanly), every decoded pose is the server's pose of that
-//     tick (codec tolerance), and the pose shown is never older than kMaxStaleTicks;
+//   - 10% loss and 50 ± 30 ms one-way delay both ways: every delivered datagram decodes, or, in
+//     the corruption run, is refused by its checksum before anything is read; every decoded pose
+//     is the server's pose of that tick (codec tolerance), and the pose shown is never older than
+//     kMaxStaleTicks;
 //   - after a 1 s outage the client shows a freshly decoded pose within one round trip plus two
 //     ticks of the link coming back;
 //   - replayed and spoofed datagrams (to either end) change nothing, and an address that only
@@ -37,15 +38,12 @@ struct Scenario {
   int64_t duration_ns = 8'000'000'000;
   int64_t outage_start_ns = -1, outage_ns = 0;
   bool spoofed_binds = false;  // an attacker replays the client's bind from a victim address
-  // Every clean datagram must decode. Off with corruption: a damaged datagram that still parses
-  // is taken as sent (no integrity check beyond UDP's checksum, PROTOCOL.md §8), so later ones
-  // coded against it may fail; those failures must still be clean (counted, nothing applied).
-  bool strict_decode = true;
 };
 
 struct Result {
   uint64_t datagrams_delivered = 0, corrupted_delivered = 0;
-  uint64_t accepted = 0, refused = 0;
+  uint64_t accepted = 0, refused = 0, corrupted_accepted = 0;
+  std::map<protocol::WireError, uint64_t> corrupted_by_error;  // ReadDatagram on damaged ones
   uint64_t decode_failures = 0, frames_decoded = 0, pose_mismatches = 0;
   double max_stale = 0.0, p99_stale = 0.0;
   int64_t recovery_ns = -1;  // outage end -> first freshly decoded pose shown
@@ -154,9 +152,17 @@ class Sim {
       down_.Deliver(now_, [&](std::span<const uint8_t> d, bool corrupted) {
         ++result_.datagrams_delivered;
         result_.corrupted_delivered += corrupted ? 1 : 0;
+        if (corrupted) {
+          protocol::DatagramHeader h;
+          std::span<const uint8_t> payload;
+          ++result_.corrupted_by_error[protocol::ReadDatagram(d, h, payload)];
+        }
         const uint64_t failures = client_->decode_failures();
-        (client_->HandleDatagram(d) ? result_.accepted : result_.refused) += 1;
-        if (scenario_.strict_decode && !corrupted && client_->decode_failures() != failures) {
+        const bool accepted = client_->HandleDatagram(d);
+        (accepted ? result_.accepted : result_.refused) += 1;
+        result_.corrupted_accepted += corrupted && accepted ? 1 : 0;
+        // Every clean datagram decodes; a damaged one is refused whole, so none fails either.
+        if (client_->decode_failures() != failures) {
           ADD_FAILURE() << "a clean datagram failed to decode at " << now_ / kMs
                         << " ms: " << client_->last_error();
         }
@@ -197,6 +203,7 @@ class Sim {
   }
 
   client::Client& client() { return *client_; }
+  const daemon::UdpCounters& udp_counters() const { return core_.counters(); }
 
  private:
   void RecordServerPose(uint32_t id, uint32_t tick) {
@@ -292,17 +299,27 @@ TEST(UdpSim, CorruptionDuplicationAndReorderingAreRejectedCleanlyAndTheStreamGoe
     c->reorder = 0.05;
     c->reorder_ms = 40;
   }
-  s.duration_ns = 6'000'000'000;
-  s.strict_decode = false;
+  s.duration_ns = 30'000'000'000;  // enough damaged datagrams to mean something
   Sim sim(s);
-  const Result r = sim.Run();  // no crash, no sanitizer report: every failure was a clean refusal
-  EXPECT_GT(r.corrupted_delivered, 5u);
-  EXPECT_GT(r.refused, 0u);  // duplicates (replay window) and damaged headers
-  EXPECT_GT(r.frames_decoded, 250u);
-  std::printf("[udp sim] 5%% corruption/duplication/reordering: %llu corrupted delivered, %llu refused, "
-              "%llu blocks not decoded, %llu poses decoded\n",
-              static_cast<unsigned long long>(r.corrupted_delivered), static_cast<unsigned long long>(r.refused),
-              static_cast<unsigned long long>(r.decode_failures), static_cast<unsigned long long>(r.frames_decoded));
+  const Result r = sim.Run();
+  EXPECT_GT(r.corrupted_delivered, 40u);
+  EXPECT_EQ(r.corrupted_accepted, 0u);  // the checksum refused every damaged datagram
+  EXPECT_EQ(r.corrupted_by_error.count(protocol::WireError::kNone), 0u);
+  std::string by_error;
+  for (const auto& [error, n] : r.corrupted_by_error) by_error += std::string(" ") + protocol::ToString(error) + "=" + std::to_string(n);
+  std::printf("[udp sim] damaged datagrams by the first check they failed:%s\n", by_error.c_str());
+  const client::Client::UdpStats& stats = sim.client().udp_stats();
+  EXPECT_GT(stats.damaged, 0u);
+  EXPECT_LE(stats.damaged, r.corrupted_delivered);
+  EXPECT_GT(sim.udp_counters().rejected_damaged.load(), 0u);  // damaged acks, the other way
+  EXPECT_EQ(r.decode_failures, 0u);
+  EXPECT_EQ(r.pose_mismatches, 0u);  // so no wrong pose is ever shown
+  EXPECT_GT(r.frames_decoded, 1250u);
+  EXPECT_LE(r.max_stale, kMaxStaleTicks);
+  std::printf("[udp sim] 5%% corruption/duplication/reordering: %llu corrupted delivered (%llu failed the "
+              "checksum, 0 accepted), %llu refused in all, %llu poses decoded, 0 wrong\n",
+              static_cast<unsigned long long>(r.corrupted_delivered), static_cast<unsigned long long>(stats.damaged),
+              static_cast<unsigned long long>(r.refused), static_cast<unsigned long long>(r.frames_decoded));
 }
 
 TEST(UdpSim, SpoofedBindSourcesNeverGetMoreBytesThanTheySentAndReplaysChangeNothing) {

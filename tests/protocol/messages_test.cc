@@ -119,17 +119,17 @@ TEST(StreamParser, FramesMessagesSplitAtAnyByte) {
 TEST(Datagrams, HeaderAndPayloadsRoundTrip) {
   std::vector<uint8_t> buf(kMaxDatagramBytes);
   DatagramHeader h{DatagramType::kFrameAck, 65535, 12, 0xF0F0F0F0u};
-  ASSERT_TRUE(WriteDatagramHeader(h, buf));
   DatagramFrameAck ack;
   ack.cookie[3] = 9;
   ack.acks = {{1, 100}, {2, 101}};
   const size_t n = WriteFrameAck(ack, std::span<uint8_t>(buf).subspan(kDatagramHeaderBytes));
   ASSERT_GT(n, 0u);
+  const std::span<uint8_t> datagram(buf.data(), kDatagramHeaderBytes + n);
+  ASSERT_TRUE(SealDatagram(h, datagram));
   DatagramHeader rh;
   std::span<const uint8_t> payload;
-  ASSERT_EQ(
-      ReadDatagram(std::span<const uint8_t>(buf.data(), kDatagramHeaderBytes + n), rh, payload),
-      WireError::kNone);
+  ASSERT_EQ(ReadDatagram(datagram, rh, payload), WireError::kNone);
+  EXPECT_EQ(rh.type, DatagramType::kFrameAck);
   EXPECT_EQ(rh.sequence, 65535);
   EXPECT_EQ(rh.ack, 12);
   EXPECT_EQ(rh.ack_bits, 0xF0F0F0F0u);

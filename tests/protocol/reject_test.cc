@@ -429,13 +429,36 @@ TEST(Reject, R26_NonFiniteInBlock) {
   EXPECT_EQ(f.DecodePayload(payload), WireError::kNotFinite);
 }
 
+// Rewrites a datagram's checksum after a test changed a field, so only that field is wrong.
+void Reseal(std::vector<uint8_t>& d) {
+  const uint32_t c = DatagramChecksum(d);
+  for (int i = 0; i < 4; ++i) d[kDatagramChecksumOffset + i] = static_cast<uint8_t>(c >> (8 * i));
+}
+
+// A sealed frame_ack datagram carrying `acks` acknowledgements.
+std::vector<uint8_t> SealedFrameAck(int acks, uint16_t sequence = 7) {
+  DatagramFrameAck a;
+  for (int i = 0; i < 16; ++i) a.cookie[i] = static_cast<uint8_t>(i * 17);
+  for (int i = 0; i < acks; ++i) a.acks.push_back({static_cast<uint32_t>(i + 1), 1000u + static_cast<uint32_t>(i)});
+  std::vector<uint8_t> d(kMaxDatagramBytes);
+  const size_t n = WriteFrameAck(a, std::span<uint8_t>(d).subspan(kDatagramHeaderBytes));
+  d.resize(kDatagramHeaderBytes + n);
+  DatagramHeader h{DatagramType::kFrameAck, sequence, 3, 0x55u};
+  EXPECT_TRUE(SealDatagram(h, d));
+  return d;
+}
+
 TEST(Reject, R27_DatagramSize) {
-  std::vector<uint8_t> d(kMaxDatagramBytes + 1, 0);
+  std::vector<uint8_t> d(kMaxDatagramBytes, 0);
   DatagramHeader h;
   std::span<const uint8_t> payload;
-  ASSERT_TRUE(WriteDatagramHeader(h, d));
+  ASSERT_TRUE(SealDatagram(h, d));
+  EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kNone);
+  d.push_back(0);
+  EXPECT_FALSE(SealDatagram(h, d));  // the writer refuses it too
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kTooLarge);
   d.resize(kDatagramHeaderBytes - 1);
+  EXPECT_FALSE(SealDatagram(h, d));
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kTruncated);
 }
 
@@ -443,11 +466,13 @@ TEST(Reject, R28_DatagramProtocolIdOrVersion) {
   std::vector<uint8_t> d(kDatagramHeaderBytes);
   DatagramHeader h;
   std::span<const uint8_t> payload;
-  ASSERT_TRUE(WriteDatagramHeader(h, d));
+  ASSERT_TRUE(SealDatagram(h, d));
   d[0] = 'X';
+  Reseal(d);
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kBadMagic);
   d[0] = 'P';
-  d[2] = 2;
+  d[2] = 1;  // version 1 had no checksum
+  Reseal(d);
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnsupportedVersion);
 }
 
@@ -455,9 +480,97 @@ TEST(Reject, R29_DatagramUnknownType) {
   std::vector<uint8_t> d(kDatagramHeaderBytes);
   DatagramHeader h;
   std::span<const uint8_t> payload;
-  ASSERT_TRUE(WriteDatagramHeader(h, d));
+  ASSERT_TRUE(SealDatagram(h, d));
   d[3] = 9;
+  Reseal(d);
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnknownType);
+  d[3] = 0;
+  Reseal(d);
+  EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnknownType);
+}
+
+// The checksum of PROTOCOL.md §8's test vector, computed outside this code (Python's
+// zlib.crc32 over b"posecast" + the datagram without its checksum field).
+TEST(Reject, R31_DatagramChecksumMatchesTheSpecVector) {
+  std::vector<uint8_t> d = {0x50, 0x43, 2, 4, 0, 0, 0, 0, 0x34, 0x12, 0x02, 0x01, 0xD0, 0xC0, 0xB0, 0xA0};
+  for (uint8_t i = 0; i < 16; ++i) d.push_back(i);
+  d.push_back(0);
+  d.push_back(0);
+  EXPECT_EQ(DatagramChecksum(d), 0xB3EBC7F9u);
+  DatagramHeader h{DatagramType::kFrameAck, 0x1234, 0x0102, 0xA0B0C0D0u};
+  std::vector<uint8_t> sealed = d;
+  ASSERT_TRUE(SealDatagram(h, sealed));
+  EXPECT_EQ(sealed[4], 0xF9);
+  EXPECT_EQ(sealed[7], 0xB3);
+  std::span<const uint8_t> payload;
+  DatagramHeader back;
+  EXPECT_EQ(ReadDatagram(sealed, back, payload), WireError::kNone);
+  EXPECT_EQ(ReadDatagram(d, back, payload), WireError::kBadChecksum);  // checksum field 0
+}
+
+TEST(Reject, R31_EverySingleBitFlipIsRefused) {
+  const std::vector<uint8_t> good = SealedFrameAck(20);
+  DatagramHeader h;
+  std::span<const uint8_t> payload;
+  ASSERT_EQ(ReadDatagram(good, h, payload), WireError::kNone);
+  int refused = 0;
+  for (size_t bit = 0; bit < good.size() * 8; ++bit) {
+    std::vector<uint8_t> d = good;
+    d[bit / 8] ^= static_cast<uint8_t>(1u << (bit % 8));
+    const WireError e = ReadDatagram(d, h, payload);
+    const size_t byte = bit / 8;
+    const WireError expected = byte < 2    ? WireError::kBadMagic
+                               : byte == 2 ? WireError::kUnsupportedVersion
+                                           : WireError::kBadChecksum;
+    EXPECT_EQ(e, expected) << "bit " << bit;
+    refused += e != WireError::kNone;
+  }
+  EXPECT_EQ(refused, static_cast<int>(good.size() * 8));
+}
+
+// What UDP's ones'-complement sum cannot see: two 16-bit words trading places, or a word and
+// its complement-equivalent changing together. The CRC sees both.
+TEST(Reject, R31_DamageThatKeepsTheUdpSumIsRefused) {
+  const std::vector<uint8_t> good = SealedFrameAck(8);
+  DatagramHeader h;
+  std::span<const uint8_t> payload;
+  std::vector<uint8_t> swapped = good;
+  std::swap(swapped[20], swapped[22]);  // the words at 20 and 22 exchange (both bytes)
+  std::swap(swapped[21], swapped[23]);
+  ASSERT_NE(swapped, good);
+  EXPECT_EQ(ReadDatagram(swapped, h, payload), WireError::kBadChecksum);
+  std::vector<uint8_t> balanced = good;
+  // +1 in one 16-bit word and -1 in another leave the ones'-complement sum as it was.
+  // (Bytes 24 and 26 are the high bytes of two words; neither is 0x00 or 0xFF, so no carry.)
+  ASSERT_TRUE(balanced[24] != 0xFF && balanced[26] != 0x00);
+  balanced[24] = static_cast<uint8_t>(balanced[24] + 1);
+  balanced[26] = static_cast<uint8_t>(balanced[26] - 1);
+  EXPECT_EQ(ReadDatagram(balanced, h, payload), WireError::kBadChecksum);
+}
+
+// The fault proxy's damage (1..3 random bytes replaced), many times over: nothing gets through.
+TEST(Reject, R31_RandomByteDamageIsRefused) {
+  uint64_t state = 0x9E3779B97F4A7C15ull;
+  auto next = [&]() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return state;
+  };
+  DatagramHeader h;
+  std::span<const uint8_t> payload;
+  int damaged = 0, accepted = 0;
+  for (int round = 0; round < 20000; ++round) {
+    std::vector<uint8_t> d = SealedFrameAck(static_cast<int>(next() % 65), static_cast<uint16_t>(round));
+    const std::vector<uint8_t> good = d;
+    const int bytes = 1 + static_cast<int>(next() % 3);
+    for (int k = 0; k < bytes; ++k) d[next() % d.size()] = static_cast<uint8_t>(next());
+    if (d == good) continue;
+    ++damaged;
+    accepted += ReadDatagram(d, h, payload) == WireError::kNone;
+  }
+  EXPECT_GT(damaged, 19000);
+  EXPECT_EQ(accepted, 0);
 }
 
 TEST(Reject, R30_DatagramPayloadMalformed) {

@@ -909,6 +909,7 @@ void Engine::PublishFrame(Subscriber& sub, Outbox::Slot* slot, size_t bytes) {
     sub.outbox->Abandon(slot);
     return;
   }
+  slot->tick_start_ns = tick_begin_ns_;
   sub.outbox->Publish(slot, bytes);
   counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
   (sub.encoding == Encoding::kRaw ? counters_.bytes_raw : counters_.bytes_compact)
@@ -1096,6 +1097,7 @@ size_t Engine::EncodeUdp(Subscriber& sub, uint32_t tick, std::span<uint8_t> out)
 
 void Engine::RunTick(int64_t tick, int advance) {
   tick_ = tick;
+  tick_begin_ns_ = clock_.NowNs();
   advance_ = std::max(1, advance);
   ApplyCommands();
   for (auto& e : entities_) {

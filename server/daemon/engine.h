@@ -264,6 +264,7 @@ class Engine {
   std::vector<std::shared_ptr<Entity>> entities_;
   std::vector<std::shared_ptr<Subscriber>> subscribers_;
   int64_t tick_ = -1;
+  int64_t tick_begin_ns_ = 0;
   int advance_ = 1;
   size_t frame_bytes_bound_ = 64;
 

@@ -21,6 +21,7 @@ class Outbox {
     std::vector<uint8_t> data;  // capacity only grows (when the entity set grows)
     size_t size = 0;
     uint64_t seq = 0;
+    int64_t tick_start_ns = 0;  // when the tick that filled it began (tick-start-to-wire)
     enum class State : uint8_t { kFree, kFilling, kQueued, kWriting } state = State::kFree;
   };
 

@@ -148,6 +148,7 @@ bool Server::Start() {
   log_.Printf("posecastd: listening on %s", bound.ToString().c_str());
   udp_ = std::make_unique<UdpTransport>(io_);
   udp_->set_clock([this] { return clock_.NowNs(); });
+  udp_->core().on_slot_sent = [this](const Outbox::Slot& slot) { RecordTickToWire(slot); };
   udp_->core().forward_tcp = [this](uint64_t id, std::span<const uint8_t> message) {
     const auto it = sessions_.find(id);
     if (it != sessions_.end()) it->second->SendMessageBytes(message);
@@ -413,6 +414,7 @@ std::string Server::MetricsText() {
     out << name << "_count " << s.count << "\n";
   };
   summary("posecast_tick_duration_seconds", "Tick work time (evaluate, encode, enqueue) over the recent window.", engine_->TickDurations());
+  summary("posecast_tick_to_wire_seconds", "Tick start to the last byte of that tick's frame handed to a client's socket (TCP write done, UDP datagrams sent), over the recent window.", tick_to_wire_.Summarize());
   summary("posecast_tick_jitter_seconds", "Tick start lateness against its absolute deadline over the recent window.", engine_->TickJitter());
   metric("posecast_clients", "gauge", "Connected TCP sessions.", sessions_.size());
   metric("posecast_entities", "gauge", "Live entities.", c.entities.load());

@@ -56,6 +56,10 @@ class Server {
   const DaemonConfig& config() const { return config_; }
   Clock& clock() { return clock_; }
   ServerCounters& counters() { return counters_; }
+  // I/O thread only (the window has one writer): a frame slot finished going to its socket.
+  void RecordTickToWire(const Outbox::Slot& slot) {
+    if (slot.tick_start_ns > 0) tick_to_wire_.Add(clock_.NowNs() - slot.tick_start_ns);
+  }
   bool IsControllerToken(const std::string& token) const;
   void Remove(uint64_t id, const std::string& reason);
   std::string MetricsText();
@@ -90,6 +94,7 @@ class Server {
   uint16_t listen_port_ = 0;
   std::unique_ptr<UdpTransport> udp_;  // frames for transport=udp, on the listen port
   ServerCounters counters_;
+  SampleWindow tick_to_wire_;  // tick start -> last byte of its frame handed to the kernel
   std::vector<std::string> tokens_;
 };
 

@@ -237,6 +237,7 @@ void Session::DoWrite() {
                     [self = shared_from_this()](std::error_code ec, size_t n) {
                       self->writing_ = false;
                       if (self->writing_slot_ != nullptr) {
+                        if (!ec) self->server_.RecordTickToWire(*self->writing_slot_);
                         self->outbox_->Release(self->writing_slot_);
                         self->writing_slot_ = nullptr;
                       } else if (!self->control_.empty()) {

@@ -292,7 +292,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
       size_t offset = 0;
       std::span<uint8_t> datagram;
       bool tcp = false;
-      bool unsent = false;
+      bool unsent = false, sent_any = false;
       const std::span<uint8_t> records(slot->data.data(), slot->size);
       while (NextUdpRecord(records, offset, datagram, &tcp)) {
         if (tcp) {
@@ -310,6 +310,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
         h.ack_bits = peer.received.ack_bits();
         protocol::SealDatagram(h, datagram);
         if (sink.SendTo(peer.address, datagram)) {
+          sent_any = true;
           counters_.datagrams_sent.fetch_add(1, std::memory_order_relaxed);
           counters_.bytes_sent.fetch_add(datagram.size(), std::memory_order_relaxed);
         } else {
@@ -317,6 +318,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
         }
       }
       if (unsent) counters_.frames_unsent.fetch_add(1, std::memory_order_relaxed);
+      if (sent_any && on_slot_sent) on_slot_sent(*slot);
       peer.outbox->Release(slot);
     }
   }

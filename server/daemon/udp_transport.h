@@ -93,6 +93,8 @@ class UdpCore {
   // TCP-message records (Events) to forward_tcp whatever the UDP state.
   void Flush(int64_t now_ns, DatagramSink& sink);
   std::function<void(uint64_t session_id, std::span<const uint8_t> message)> forward_tcp;
+  // After the last datagram of a slot went to the socket (tick-start-to-wire measurement).
+  std::function<void(const Outbox::Slot& slot)> on_slot_sent;
 
   // Tests and metrics.
   bool IsProven(uint64_t session_id, UdpEndpoint* address = nullptr) const;

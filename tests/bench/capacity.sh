@@ -163,11 +163,13 @@ run() {  # N -> sets last_p99, appends to results, prints a table row
   json="$(trial "$1")" || return 1
   results+=("$json")
   last_p99="$(p99_of "$json")"
-  printf '%6d  p99 %7s ms  p50 %7s ms  daemon cpu/tick %6s ms  overruns %4s  blocks/s %9s of %9s  gaps %6s  read-latency p50 %6s p99 %6s ms  loadgen cpu %5s  load %s\n' \
+  printf '%6d  p99 %7s ms  p50 %7s ms  daemon cpu/tick %6s ms  overruns %4s  blocks/s %9s of %9s  gaps %6s  tick-to-wire p50 %6s p99 %6s ms  read-latency p50 %6s p99 %6s ms  loadgen cpu %5s  load %s\n' \
     "$1" "$last_p99" "$(sed -n 's/.*"tick_ms":{"p50":\([0-9.eE+-]*\).*/\1/p' <<<"$json" | cut -c1-6)" \
     "$(num_of "$json" cpu_ms_per_tick | cut -c1-6)" \
     "$(num_of "$json" overruns)" "$(num_of "$json" blocks_per_s | cut -d. -f1)" \
     "$(num_of "$json" expected_blocks_per_s | cut -d. -f1)" "$(num_of "$json" gaps)" \
+    "$(sed -n 's/.*"tick_to_wire_ms":{"p50":\([0-9.eE+-]*\).*/\1/p' <<<"$json" | cut -c1-6)" \
+    "$(sed -n 's/.*"tick_to_wire_ms":{"p50":[^,]*,"p90":[^,]*,"p99":\([0-9.eE+-]*\).*/\1/p' <<<"$json" | cut -c1-6)" \
     "$(sed -n 's/.*"tick_start_to_read_ms":{"p50":\([0-9.eE+-]*\).*/\1/p' <<<"$json")" \
     "$(sed -n 's/.*"tick_start_to_read_ms":{"p50":[^,]*,"p90":[^,]*,"p99":\([0-9.eE+-]*\).*/\1/p' <<<"$json")" \
     "$(num_of "$json" loadgen_cpu_share | cut -c1-5)" "$(sed -n 's/.*"loadavg_before":"\([^"]*\)".*/\1/p' <<<"$json")" >&2

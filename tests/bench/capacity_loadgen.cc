@@ -755,13 +755,17 @@ int main(int argc, char** argv) {
       const auto it = metrics_start->find(key);
       return end_value(key) - (it == metrics_start->end() ? 0.0 : it->second);
     };
-    const std::string q = "posecast_tick_duration_seconds{quantile=";
+    const auto quantiles_ms = [&](const std::string& name) {
+      const std::string q = name + "{quantile=";
+      return nlohmann::ordered_json{{"p50", end_value(q + "\"0.5\"}") * 1e3},
+                            {"p90", end_value(q + "\"0.9\"}") * 1e3},
+                            {"p99", end_value(q + "\"0.99\"}") * 1e3},
+                            {"max", end_value(q + "\"1\"}") * 1e3}};
+    };
     out["daemon"] = {
-        {"tick_ms",
-         {{"p50", end_value(q + "\"0.5\"}") * 1e3},
-          {"p90", end_value(q + "\"0.9\"}") * 1e3},
-          {"p99", end_value(q + "\"0.99\"}") * 1e3},
-          {"max", end_value(q + "\"1\"}") * 1e3}}},
+        {"tick_ms", quantiles_ms("posecast_tick_duration_seconds")},
+        // Measured in the daemon: tick start to the frame's last byte handed to the socket.
+        {"tick_to_wire_ms", quantiles_ms("posecast_tick_to_wire_seconds")},
         {"window_ticks", std::min(4096.0, end_value("posecast_tick_duration_seconds_count"))},
         {"ticks", delta("posecast_ticks_total")},
         {"overruns", delta("posecast_tick_overruns_total")},

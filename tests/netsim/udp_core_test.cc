@@ -71,6 +71,7 @@ void PublishFrames(Outbox& outbox, uint32_t tick, int count) {
     frame.Finish();
     pos += 2 + len;
   }
+  slot->tick_start_ns = 1000 + tick;  // stands in for the tick's start time
   outbox.Publish(slot, pos);
 }
 
@@ -145,12 +146,18 @@ TEST_F(CoreFixture, ASpoofedBindSourceGetsLessThanItSentAndNoFrames) {
 
 TEST_F(CoreFixture, FramesFlowOnlyAfterTheAddressTokenComesBackFromThatAddress) {
   const UdpEndpoint client = Ep("127.0.0.1", 4000);
+  std::vector<int64_t> slots_sent;  // tick-start-to-wire hook: once per slot, after its datagrams
+  core.on_slot_sent = [&](const Outbox::Slot& slot) {
+    slots_sent.push_back(slot.tick_start_ns);
+    EXPECT_EQ(sink.sent.size(), slots_sent.size() == 1 ? 3u : 5u);
+  };
   Prove(client);
   sink.sent.clear();
   PublishFrames(*outbox, 100, 3);
   PublishFrames(*outbox, 101, 2);
   core.Flush(now, sink);
   ASSERT_EQ(sink.sent.size(), 5u);
+  EXPECT_EQ(slots_sent, (std::vector<int64_t>{1100, 1101}));
   uint16_t last = 0;
   for (size_t i = 0; i < sink.sent.size(); ++i) {
     const auto& s = sink.sent[i];
@@ -171,6 +178,7 @@ TEST_F(CoreFixture, FramesFlowOnlyAfterTheAddressTokenComesBackFromThatAddress) 
   PublishFrames(*outbox, 102, 1);
   core.Flush(now + 4 * kSecond, sink);
   EXPECT_TRUE(sink.sent.empty());
+  EXPECT_EQ(slots_sent.size(), 2u);  // nothing went out, so nothing is measured
 }
 
 // A frame_ack damaged on the way (valid token inside) is refused by its checksum: its acks are

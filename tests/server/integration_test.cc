@@ -340,6 +340,11 @@ TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
 
   EXPECT_NE(text.find("HTTP/1.0 200 OK"), std::string::npos);
   EXPECT_NE(text.find("posecast_ticks_total "), std::string::npos);
+  // The good client's frames went out: tick start to socket is measured in the daemon.
+  EXPECT_GT(MetricValue(text, "posecast_tick_to_wire_seconds_count"), 20.0) << text;
+  const double wire_p99 = MetricValue(text, "posecast_tick_to_wire_seconds{quantile=\"0.99\"}");
+  EXPECT_GT(wire_p99, 0.0);
+  EXPECT_LT(wire_p99, 5.0);
   for (const char* reason : {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
     EXPECT_NE(text.find(std::string("posecast_disconnects_total{reason=\"") + reason + "\"}"),
               std::string::npos)

@@ -12,6 +12,8 @@
 #include <chrono>
 #include <cstring>
 
+#include "client/lib/socket_connect.h"
+
 namespace posecast::client {
 
 namespace {
@@ -33,47 +35,10 @@ void Connection::Close() {
 bool Connection::Connect(const std::string& host, uint16_t port, int timeout_ms,
                          std::string* error) {
   Close();
-  addrinfo hints{};
-  hints.ai_family = AF_UNSPEC;
-  hints.ai_socktype = SOCK_STREAM;
-  addrinfo* results = nullptr;
-  const std::string service = std::to_string(port);
-  const int rc = ::getaddrinfo(host.c_str(), service.c_str(), &hints, &results);
-  if (rc != 0) {
-    *error = "cannot resolve " + host + ": " + ::gai_strerror(rc);
-    return false;
-  }
-  std::string why = "no address";
-  for (addrinfo* a = results; a != nullptr && fd_ < 0; a = a->ai_next) {
-    const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC | SOCK_NONBLOCK, a->ai_protocol);
-    if (fd < 0) continue;
-    int ok = ::connect(fd, a->ai_addr, a->ai_addrlen);
-    if (ok != 0 && errno == EINPROGRESS) {
-      pollfd p{fd, POLLOUT, 0};
-      if (::poll(&p, 1, timeout_ms) == 1) {
-        int so_error = 0;
-        socklen_t len = sizeof(so_error);
-        ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &so_error, &len);
-        ok = so_error == 0 ? 0 : -1;
-        if (so_error != 0) errno = so_error;
-      } else {
-        errno = ETIMEDOUT;
-      }
-    }
-    if (ok == 0) {
-      const int one = 1;
-      ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
-      fd_ = fd;
-    } else {
-      why = std::strerror(errno);
-      ::close(fd);
-    }
-  }
-  ::freeaddrinfo(results);
-  if (fd_ < 0) {
-    *error = "cannot connect to " + host + ":" + service + ": " + why;
-    return false;
-  }
+  fd_ = ConnectSocket(host, port, SOCK_STREAM, timeout_ms, "connect", error);
+  if (fd_ < 0) return false;
+  const int one = 1;
+  ::setsockopt(fd_, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
   if (buffer_.size() < protocol::kMaxMessageBytes + 65536) {
     buffer_.resize(protocol::kMaxMessageBytes + 65536);
   }

@@ -95,16 +95,16 @@ std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags, const D
   live->puppet_ = Puppet::Create(config, engine, live->hub_.get(), options, problems);
   if (live->puppet_ == nullptr) return nullptr;
   Puppet* puppet = live->puppet_.get();
-  // The tick clock once, so tools can relate report times (hid_replay t0_ns) to ticks.
+  // The tick clock once, so tools can relate report times (hid_replay t0_ns) to ticks. The tick
+  // thread never waits for the log, so a dropped line is tried again on the next tick.
   auto clock_logged = std::make_shared<bool>(false);
   LogRing* ring = &log;
   Engine* eng = &engine;
   engine.set_input_hook([puppet, clock_logged, ring, eng](int64_t tick, int advance) {
     if (!*clock_logged) {
-      *clock_logged = true;
-      ring->Printf("posecastd: info tick_clock tick0_ns=%lld period_ns=%lld",
-                   static_cast<long long>(eng->TickStartNs(0)),
-                   static_cast<long long>(eng->period_ns()));
+      *clock_logged = ring->Printf("posecastd: info tick_clock tick0_ns=%lld period_ns=%lld",
+                                   static_cast<long long>(eng->TickStartNs(0)),
+                                   static_cast<long long>(eng->period_ns()));
     }
     puppet->OnInput(tick, advance);
   });

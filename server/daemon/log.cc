@@ -22,17 +22,18 @@ thread_local bool no_wait_thread = false;
 
 void LogRing::SetThisThreadNoWait(bool no_wait) { no_wait_thread = no_wait; }
 
-void LogRing::Printf(const char* format, ...) {
+bool LogRing::Printf(const char* format, ...) {
   va_list args;
   va_start(args, format);
-  VPrintf(format, args);
+  const bool queued = VPrintf(format, args);
   va_end(args);
+  return queued;
 }
 
-void LogRing::VPrintf(const char* format, va_list args) {
+bool LogRing::VPrintf(const char* format, va_list args) {
   char line[kLineBytes];
   int n = std::vsnprintf(line, sizeof(line), format, args);
-  if (n < 0) return;
+  if (n < 0) return false;
   n = std::min(n, kLineBytes - 1);
   // try_lock on the tick: it never waits on the drain thread or another producer (which may be
   // preempted inside its short critical section); a few attempts cover the usual case.
@@ -46,7 +47,7 @@ void LogRing::VPrintf(const char* format, va_list args) {
   }
   if (!locked || head_ - tail_ >= kLines) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
-    return;
+    return false;
   }
   const size_t slot = static_cast<size_t>(head_ % kLines);
   std::copy(line, line + n, lines_[slot].data());
@@ -54,6 +55,7 @@ void LogRing::VPrintf(const char* format, va_list args) {
   ++head_;
   lock.unlock();
   wake_.notify_one();
+  return true;
 }
 
 void LogRing::Flush() {

@@ -29,12 +29,13 @@ class LogRing {
   LogRing& operator=(const LogRing&) = delete;
 
   // printf-style; the text is truncated to kLineBytes. Safe from any thread; never waits on a
-  // thread marked no-wait.
-  void Printf(const char* format, ...) __attribute__((format(printf, 2, 3)));
+  // thread marked no-wait. False when the line was dropped (ring full, or contended on a
+  // no-wait thread): a line that matters can be tried again later.
+  bool Printf(const char* format, ...) __attribute__((format(printf, 2, 3)));
   // While set, the calling thread (the tick) only try-locks the ring: it drops a line rather
   // than wait.
   static void SetThisThreadNoWait(bool no_wait);
-  void VPrintf(const char* format, va_list args);
+  bool VPrintf(const char* format, va_list args);
   // Blocks until every line accepted so far is written (startup, shutdown and tests only).
   void Flush();
   uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }

@@ -1,6 +1,10 @@
 #include "server/daemon/udp_transport.h"
 
+#include <sys/socket.h>
+#include <sys/uio.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <random>
 #include <sstream>
@@ -288,11 +292,24 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
   for (auto& [id, peer] : peers_) {
     if (peer.outbox == nullptr) continue;
     const bool live = peer.proven && now_ns - peer.last_heard_ns <= options_.silence_timeout_ns;
+    const UdpEndpoint to = peer.address;
     while (Outbox::Slot* slot = peer.outbox->TakeOldest()) {
       size_t offset = 0;
       std::span<uint8_t> datagram;
       bool tcp = false;
       bool unsent = false, sent_any = false;
+      size_t batched = 0;
+      const auto send_batch = [&] {
+        if (batched == 0) return;
+        const size_t sent = sink.SendBatch(to, std::span(batch_.data(), batched));
+        size_t bytes = 0;
+        for (size_t i = 0; i < sent; ++i) bytes += batch_[i].size();
+        sent_any = sent_any || sent > 0;
+        counters_.datagrams_sent.fetch_add(sent, std::memory_order_relaxed);
+        counters_.bytes_sent.fetch_add(bytes, std::memory_order_relaxed);
+        counters_.send_dropped.fetch_add(batched - sent, std::memory_order_relaxed);
+        batched = 0;
+      };
       const std::span<uint8_t> records(slot->data.data(), slot->size);
       while (NextUdpRecord(records, offset, datagram, &tcp)) {
         if (tcp) {
@@ -309,14 +326,10 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
         h.ack = peer.received.newest();
         h.ack_bits = peer.received.ack_bits();
         protocol::SealDatagram(h, datagram);
-        if (sink.SendTo(peer.address, datagram)) {
-          sent_any = true;
-          counters_.datagrams_sent.fetch_add(1, std::memory_order_relaxed);
-          counters_.bytes_sent.fetch_add(datagram.size(), std::memory_order_relaxed);
-        } else {
-          counters_.send_dropped.fetch_add(1, std::memory_order_relaxed);
-        }
+        batch_[batched++] = datagram;
+        if (batched == batch_.size()) send_batch();
       }
+      send_batch();
       if (unsent) counters_.frames_unsent.fetch_add(1, std::memory_order_relaxed);
       if (sent_any && on_slot_sent) on_slot_sent(*slot);
       peer.outbox->Release(slot);
@@ -375,10 +388,36 @@ void UdpTransport::Close() {
   socket_.close(ec);
 }
 
+size_t DatagramSink::SendBatch(const UdpEndpoint& to, std::span<const std::span<const uint8_t>> datagrams) {
+  size_t sent = 0;
+  while (sent < datagrams.size() && SendTo(to, datagrams[sent])) ++sent;
+  return sent;
+}
+
 bool UdpTransport::SendTo(const UdpEndpoint& to, std::span<const uint8_t> datagram) {
   std::error_code ec;
   socket_.send_to(asio::buffer(datagram.data(), datagram.size()), to, 0, ec);
   return !ec;
+}
+
+size_t UdpTransport::SendBatch(const UdpEndpoint& to, std::span<const std::span<const uint8_t>> datagrams) {
+  if (!socket_.is_open()) return 0;
+  std::array<mmsghdr, kMaxBatch> messages{};
+  std::array<iovec, kMaxBatch> parts{};
+  const size_t n = std::min(datagrams.size(), kMaxBatch);
+  for (size_t i = 0; i < n; ++i) {
+    parts[i].iov_base = const_cast<uint8_t*>(datagrams[i].data());
+    parts[i].iov_len = datagrams[i].size();
+    messages[i].msg_hdr.msg_name = const_cast<void*>(static_cast<const void*>(to.data()));
+    messages[i].msg_hdr.msg_namelen = static_cast<socklen_t>(to.size());
+    messages[i].msg_hdr.msg_iov = &parts[i];
+    messages[i].msg_hdr.msg_iovlen = 1;
+  }
+  int sent = 0;
+  do {
+    sent = ::sendmmsg(socket_.native_handle(), messages.data(), static_cast<unsigned>(n), MSG_DONTWAIT);
+  } while (sent < 0 && errno == EINTR);
+  return sent < 0 ? 0 : static_cast<size_t>(sent);
 }
 
 void UdpTransport::Receive() {

@@ -54,8 +54,12 @@ bool SameCookie(const protocol::UdpCookie& a, const protocol::UdpCookie& b);
 // Where UdpCore's datagrams go. False: not sent (socket buffer full), the datagram is dropped.
 class DatagramSink {
  public:
+  static constexpr size_t kMaxBatch = 32;
   virtual ~DatagramSink() = default;
   virtual bool SendTo(const UdpEndpoint& to, std::span<const uint8_t> datagram) = 0;
+  // Up to kMaxBatch datagrams to one address, in order; returns how many were sent (the first
+  // ones; the rest are dropped). This default sends one at a time and stops at the first refusal.
+  virtual size_t SendBatch(const UdpEndpoint& to, std::span<const std::span<const uint8_t>> datagrams);
 };
 
 struct UdpCounters {
@@ -132,6 +136,7 @@ class UdpCore {
   std::map<UdpEndpoint, uint64_t> by_address_;  // proven and pending addresses -> session
   std::map<UdpEndpoint, LedgerEntry> ledger_;
   protocol::DatagramFrameAck ack_scratch_;
+  std::array<std::span<const uint8_t>, DatagramSink::kMaxBatch> batch_{};  // one slot's datagrams
   UdpCounters counters_;
 };
 
@@ -146,6 +151,8 @@ class UdpTransport final : public DatagramSink {
   UdpCore& core() { return core_; }
   void Flush(int64_t now_ns) { core_.Flush(now_ns, *this); }
   bool SendTo(const UdpEndpoint& to, std::span<const uint8_t> datagram) override;
+  // One sendmmsg(2) for the whole batch: a viewer's datagrams of a tick cost one system call.
+  size_t SendBatch(const UdpEndpoint& to, std::span<const std::span<const uint8_t>> datagrams) override;
   // Clock for received datagrams (the daemon's clock).
   void set_clock(std::function<int64_t()> now) { now_ = std::move(now); }
 

@@ -25,7 +25,9 @@ struct RecordingSink final : DatagramSink {
   };
   std::vector<Sent> sent;
   std::map<UdpEndpoint, uint64_t> bytes_to;
+  size_t refuse_after = SIZE_MAX;  // a full socket buffer after this many datagrams
   bool SendTo(const UdpEndpoint& to, std::span<const uint8_t> d) override {
+    if (sent.size() >= refuse_after) return false;
     sent.push_back({to, {d.begin(), d.end()}});
     bytes_to[to] += d.size();
     return true;
@@ -179,6 +181,48 @@ TEST_F(CoreFixture, FramesFlowOnlyAfterTheAddressTokenComesBackFromThatAddress) 
   core.Flush(now + 4 * kSecond, sink);
   EXPECT_TRUE(sink.sent.empty());
   EXPECT_EQ(slots_sent.size(), 2u);  // nothing went out, so nothing is measured
+}
+
+// A socket buffer that fills mid-slot: what went out is counted as sent, the rest as dropped,
+// and the next flush starts clean.
+TEST_F(CoreFixture, AFullSocketBufferDropsTheRestOfTheBatchAndCountsIt) {
+  const UdpEndpoint client = Ep("127.0.0.1", 4000);
+  Prove(client);
+  sink.sent.clear();
+  const uint64_t sent_before = core.counters().datagrams_sent.load();
+  sink.refuse_after = 2;
+  PublishFrames(*outbox, 100, 40);  // more than one batch
+  core.Flush(now, sink);
+  EXPECT_EQ(sink.sent.size(), 2u);
+  EXPECT_EQ(core.counters().datagrams_sent.load() - sent_before, 2u);
+  EXPECT_EQ(core.counters().send_dropped.load(), 38u);
+  sink.refuse_after = SIZE_MAX;
+  PublishFrames(*outbox, 101, 3);
+  core.Flush(now, sink);
+  EXPECT_EQ(sink.sent.size(), 5u);
+}
+
+// The daemon's socket sends a batch with one sendmmsg: every datagram arrives, in order, intact.
+TEST(UdpTransport, ABatchArrivesWholeAndInOrder) {
+  asio::io_context io;
+  UdpTransport transport(io);
+  std::string error;
+  ASSERT_TRUE(transport.Open(asio::ip::make_address("127.0.0.1"), 0, &error)) << error;
+  asio::ip::udp::socket receiver(io, asio::ip::udp::endpoint(asio::ip::make_address("127.0.0.1"), 0));
+  std::vector<std::vector<uint8_t>> datagrams;
+  std::vector<std::span<const uint8_t>> spans;
+  for (int i = 0; i < 7; ++i) datagrams.emplace_back(static_cast<size_t>(100 + 150 * i), static_cast<uint8_t>(i + 1));
+  for (const auto& d : datagrams) spans.emplace_back(d);
+  ASSERT_EQ(transport.SendBatch(receiver.local_endpoint(), spans), 7u);
+  for (int i = 0; i < 7; ++i) {
+    std::array<uint8_t, 2048> in{};
+    asio::ip::udp::endpoint from;
+    const size_t n = receiver.receive_from(asio::buffer(in), from);
+    ASSERT_EQ(n, datagrams[static_cast<size_t>(i)].size()) << i;
+    EXPECT_EQ(in[0], static_cast<uint8_t>(i + 1));
+    EXPECT_EQ(in[n - 1], static_cast<uint8_t>(i + 1));
+    EXPECT_EQ(from.port(), transport.port());
+  }
 }
 
 // A frame_ack damaged on the way (valid token inside) is refused by its checksum: its acks are

@@ -29,9 +29,14 @@ bool SealDatagram(const DatagramHeader& h, std::span<uint8_t> datagram) {
         w.Uint<uint16_t>(ack, 0, 0xFFFF) && w.Uint<uint32_t>(bits, 0, 0xFFFFFFFFu))) {
     return false;
   }
+  return StampDatagramChecksum(datagram);
+}
+
+bool StampDatagramChecksum(std::span<uint8_t> datagram) {
+  if (datagram.size() < kDatagramHeaderBytes || datagram.size() > kMaxDatagramBytes) return false;
   uint32_t checksum = DatagramChecksum(datagram);
-  ByteWriter c(datagram.subspan(kDatagramChecksumOffset, 4));
-  return c.Uint<uint32_t>(checksum, 0, 0xFFFFFFFFu);
+  ByteWriter w(datagram.subspan(kDatagramChecksumOffset, 4));
+  return w.Uint<uint32_t>(checksum, 0, 0xFFFFFFFFu);
 }
 
 WireError ReadDatagram(std::span<const uint8_t> d, DatagramHeader& header,

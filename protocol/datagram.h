@@ -63,6 +63,10 @@ uint32_t DatagramChecksum(std::span<const uint8_t> datagram);
 // Writes the header into datagram[0..16) and the checksum over all of `datagram`, which must be
 // the whole datagram with its payload already in place (16..1200 bytes; false otherwise).
 bool SealDatagram(const DatagramHeader& header, std::span<uint8_t> datagram);
+// Rewrites only the checksum field from the datagram's current bytes (16..1200; false
+// otherwise): what SealDatagram ends with, and how tests and the fuzzer make a changed header
+// pass the checksum.
+bool StampDatagramChecksum(std::span<uint8_t> datagram);
 // Checks size (16..1200), magic, version, checksum and type; payload borrows the rest.
 WireError ReadDatagram(std::span<const uint8_t> datagram, DatagramHeader& header,
                        std::span<const uint8_t>& payload);

@@ -52,8 +52,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static std::array<uint8_t, kMaxDatagramBytes> fixed;
   std::copy(data, data + size, fixed.begin());
   const std::span<uint8_t> d(fixed.data(), size);
-  const uint32_t checksum = DatagramChecksum(d);
-  for (size_t i = 0; i < 4; ++i) d[kDatagramChecksumOffset + i] = static_cast<uint8_t>(checksum >> (8 * i));
+  StampDatagramChecksum(d);
   DatagramHeader header;
   std::span<const uint8_t> payload;
   const WireError err = ReadDatagram(d, header, payload);

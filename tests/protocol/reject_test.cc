@@ -5,6 +5,7 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "protocol/datagram.h"
 #include "protocol/frame.h"
@@ -429,12 +430,6 @@ TEST(Reject, R26_NonFiniteInBlock) {
   EXPECT_EQ(f.DecodePayload(payload), WireError::kNotFinite);
 }
 
-// Rewrites a datagram's checksum after a test changed a field, so only that field is wrong.
-void Reseal(std::vector<uint8_t>& d) {
-  const uint32_t c = DatagramChecksum(d);
-  for (int i = 0; i < 4; ++i) d[kDatagramChecksumOffset + i] = static_cast<uint8_t>(c >> (8 * i));
-}
-
 // A sealed frame_ack datagram carrying `acks` acknowledgements.
 std::vector<uint8_t> SealedFrameAck(int acks, uint16_t sequence = 7) {
   DatagramFrameAck a;
@@ -468,11 +463,11 @@ TEST(Reject, R28_DatagramProtocolIdOrVersion) {
   std::span<const uint8_t> payload;
   ASSERT_TRUE(SealDatagram(h, d));
   d[0] = 'X';
-  Reseal(d);
+  ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kBadMagic);
   d[0] = 'P';
   d[2] = 1;  // version 1 had no checksum
-  Reseal(d);
+  ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnsupportedVersion);
 }
 
@@ -482,10 +477,10 @@ TEST(Reject, R29_DatagramUnknownType) {
   std::span<const uint8_t> payload;
   ASSERT_TRUE(SealDatagram(h, d));
   d[3] = 9;
-  Reseal(d);
+  ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnknownType);
   d[3] = 0;
-  Reseal(d);
+  ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnknownType);
 }
 
@@ -550,13 +545,7 @@ TEST(Reject, R31_DamageThatKeepsTheUdpSumIsRefused) {
 
 // The fault proxy's damage (1..3 random bytes replaced), many times over: nothing gets through.
 TEST(Reject, R31_RandomByteDamageIsRefused) {
-  uint64_t state = 0x9E3779B97F4A7C15ull;
-  auto next = [&]() {
-    state ^= state << 13;
-    state ^= state >> 7;
-    state ^= state << 17;
-    return state;
-  };
+  std::mt19937_64 next(0x9E3779B97F4A7C15ull);
   DatagramHeader h;
   std::span<const uint8_t> payload;
   int damaged = 0, accepted = 0;

@@ -87,11 +87,19 @@ bool Serialize(S& s, Hello& m) {
 template <class S>
 bool Serialize(S& s, HelloAnswer& m) {
   using namespace detail;
-  return s.template Uint<uint16_t>(m.version, 1, 0xFFFF) && Enum(s, m.role, 1, 2) &&
-         s.template Uint<uint64_t>(m.session_id, 0, UINT64_MAX) &&
-         s.template Uint<uint16_t>(m.tick_rate_hz, 1, 1000) && Id(s, m.current_tick) &&
-         s.template Uint<uint32_t>(m.max_message_bytes, 1024, kMaxMessageBytes) &&
-         s.template Uint<uint16_t>(m.udp_port, 0, 0xFFFF) && s.Fixed(m.udp_cookie);
+  if (!s.template Uint<uint16_t>(m.version, 1, 0xFFFF) || !Enum(s, m.role, 1, 2) ||
+      !s.template Uint<uint64_t>(m.session_id, 0, UINT64_MAX) ||
+      !s.template Uint<uint16_t>(m.tick_rate_hz, 1, 1000) || !Id(s, m.current_tick) ||
+      !s.template Uint<uint32_t>(m.max_message_bytes, 1024, kMaxMessageBytes) ||
+      !Enum(s, m.udp_mode, 0, 2) || !s.String(m.udp_host, kMaxHostBytes) ||
+      !s.template Uint<uint16_t>(m.udp_port, 0, 0xFFFF)) {
+    return false;
+  }
+  // An advertised endpoint names both a host and a port; the other modes name neither.
+  const bool advertised = m.udp_mode == UdpMode::kAdvertised;
+  const bool names_host = !m.udp_host.empty(), names_port = m.udp_port != 0;
+  if (names_host != advertised || names_port != advertised) return s.Fail(WireError::kOutOfRange);
+  return s.Fixed(m.udp_cookie);
 }
 template <class S>
 bool Serialize(S& s, Error& m) {
@@ -141,7 +149,11 @@ bool Serialize(S& s, RigInfo& m) {
   using namespace detail;
   RigCodec& c = m.codec;
   size_t n = c.parents.size();
-  if (!Id(s, m.request_id) || !Name(s, m.rig) || !s.Fixed(m.content_hash)) return false;
+  if (!Id(s, m.request_id) || !Name(s, m.rig) || !s.Fixed(m.content_hash) ||
+      !FloatIn(s, m.size_h, 0.0f, 1e9f)) {
+    return false;
+  }
+  if (!(m.size_h > 0.0f)) return s.Fail(WireError::kOutOfRange);
   // Per joint: name, parent, order, inverse bind, 3 steps, bind reference (PROTOCOL.md §5.6).
   constexpr size_t kJointBytes = 2 + 2 + 2 + 48 + 12 + 1 + 36;
   if (!s.Count(n, kMaxJoints, kJointBytes)) return false;
@@ -218,15 +230,28 @@ bool Serialize(S& s, AssetChunk& m) {
 }
 template <class S>
 bool Serialize(S& s, EntityListRequest& m) {
-  return detail::Id(s, m.request_id);
+  return detail::Id(s, m.request_id) && detail::Id(s, m.after_id);
 }
+namespace detail {
+template <class S>
+bool SerializeEntityEntry(S& s, EntityEntry& e) {
+  return Id(s, e.entity_id) && Name(s, e.name) && Name(s, e.rig) && Name(s, e.graph) &&
+         SerializePlacement(s, e.placement);
+}
+}  // namespace detail
 template <class S>
 bool Serialize(S& s, EntityList& m) {
   using namespace detail;
-  return Id(s, m.request_id) && Array(s, m.entities, kMaxEntities, 4 + 6 + 32, [&](EntityEntry& e) {
-           return Id(s, e.entity_id) && Name(s, e.name) && Name(s, e.rig) && Name(s, e.graph) &&
-                  SerializePlacement(s, e.placement);
-         });
+  if (!Id(s, m.request_id) ||
+      !Array(s, m.entities, kMaxEntityListPage, 4 + 6 + 32,
+             [&](EntityEntry& e) { return SerializeEntityEntry(s, e); }) ||
+      !s.Bool(m.complete)) {
+    return false;
+  }
+  for (size_t i = 1; i < m.entities.size(); ++i) {
+    if (m.entities[i].entity_id <= m.entities[i - 1].entity_id) return s.Fail(WireError::kOutOfRange);
+  }
+  return true;
 }
 template <class S>
 bool Serialize(S& s, EntityCreate& m) {
@@ -305,13 +330,31 @@ bool Serialize(S& s, FrameAck& m) {
   return Array(s, m.acks, kMaxListIds, 8,
                [&](FrameAckEntry& a) { return Id(s, a.entity_id) && Id(s, a.tick); });
 }
+namespace detail {
+inline constexpr size_t kMinEventBytes = 4 + 4 + 4 + 1 + 2;
+template <class S>
+bool SerializeEvent(S& s, Event& e) {
+  return Id(s, e.tick) && FloatIn(s, e.sub_tick, 0.0f, 1.0f, true) && Id(s, e.entity_id) &&
+         Enum(s, e.kind, 0, 3) && Name(s, e.name);
+}
+}  // namespace detail
 template <class S>
 bool Serialize(S& s, Events& m) {
   using namespace detail;
-  return Array(s, m.events, kMaxEvents, 4 + 4 + 4 + 1 + 2, [&](Event& e) {
-    return Id(s, e.tick) && FloatIn(s, e.sub_tick, 0.0f, 1.0f, true) && Id(s, e.entity_id) &&
-           Enum(s, e.kind, 0, 3) && Name(s, e.name);
-  });
+  return Array(s, m.events, kMaxEvents, kMinEventBytes, [&](Event& e) { return SerializeEvent(s, e); });
+}
+// The same bytes as Events, for a sender that keeps a fixed pool of events (names with reserved
+// capacity) and sends the first few: writing and measuring only.
+template <class S>
+bool Serialize(S& s, EventsView& m) {
+  static_assert(!S::kReading, "receivers decode Events");
+  using namespace detail;
+  size_t n = m.events.size();
+  if (!s.Count(n, kMaxEvents, kMinEventBytes)) return false;
+  for (Event& e : m.events) {
+    if (!SerializeEvent(s, e)) return false;
+  }
+  return true;
 }
 template <class S>
 bool Serialize(S& s, PoseQuery& m) {

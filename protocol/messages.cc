@@ -1,5 +1,7 @@
 #include "protocol/messages.h"
 
+#include "protocol/message_serialize.h"
+
 namespace posecast::protocol {
 
 bool IsKnownMessageType(uint8_t t) {
@@ -156,6 +158,12 @@ WireError ReadMessage(std::span<const uint8_t> bytes, MessageView& view) {
       return error;
   }
   return WireError::kTruncated;
+}
+
+size_t EntityEntryBytes(const EntityEntry& entry) {
+  ByteMeasurer measurer;
+  detail::SerializeEntityEntry(measurer, const_cast<EntityEntry&>(entry));
+  return measurer.size();
 }
 
 }  // namespace posecast::protocol

@@ -14,14 +14,15 @@
 
 namespace posecast::protocol {
 
-inline constexpr uint16_t kProtocolVersion = 1;
+inline constexpr uint16_t kProtocolVersion = 2;
 inline constexpr size_t kMaxMessageBytes = 1u << 20;  // type byte + payload, hard limit
 inline constexpr size_t kMessageHeaderBytes = 5;      // u32 length + u8 type
 inline constexpr size_t kMaxNameBytes = 64;
 inline constexpr size_t kMaxTokenBytes = 128;
 inline constexpr size_t kMaxErrorTextBytes = 256;
 inline constexpr size_t kMaxCatalogueRigs = 256;
-inline constexpr size_t kMaxEntities = 4096;
+inline constexpr size_t kMaxEntityListPage = 4096;  // entries in one EntityList
+inline constexpr size_t kMaxHostBytes = 255;
 inline constexpr size_t kMaxListIds = 1024;
 inline constexpr size_t kMaxEvents = 1024;
 inline constexpr uint32_t kMaxAssetChunkBytes = 65536;
@@ -88,6 +89,10 @@ const char* ToString(ErrorCode code);
 
 enum class Role : uint8_t { kViewer = 1, kController = 2 };
 enum class Transport : uint8_t { kTcp = 0, kUdp = 1 };
+// Where a client sends its datagrams (HelloAnswer): nowhere (no UDP stream), to the host and port
+// it reached over TCP (UDP shares the TCP port; works through port maps and proxies that forward
+// both protocols), or to an endpoint the server advertises.
+enum class UdpMode : uint8_t { kNone = 0, kSameAsTcp = 1, kAdvertised = 2 };
 using ContentHash = std::array<uint8_t, 32>;  // SHA-256 of the asset bytes
 using UdpCookie = std::array<uint8_t, 16>;
 
@@ -107,7 +112,9 @@ struct HelloAnswer {
   uint16_t tick_rate_hz = 60;
   uint32_t current_tick = 0;
   uint32_t max_message_bytes = kMaxMessageBytes;
-  uint16_t udp_port = 0;  // 0: no UDP stream offered
+  UdpMode udp_mode = UdpMode::kNone;
+  std::string udp_host;   // kAdvertised only (a name or an address literal)
+  uint16_t udp_port = 0;  // kAdvertised only
   UdpCookie udp_cookie{};
 };
 struct Error {
@@ -161,6 +168,7 @@ struct RigInfo {
   uint32_t request_id = 0;
   std::string rig;
   ContentHash content_hash{};
+  float size_h = 1.0f;                   // H: world bbox diagonal of the rest-pose skinned mesh
   std::vector<std::string> joint_names;  // palette order
   RigCodec codec;                        // finalized on decode (kInvalidRig otherwise)
 };
@@ -188,6 +196,7 @@ struct Placement {
 struct EntityListRequest {
   static constexpr MessageType kType = MessageType::kEntityListRequest;
   uint32_t request_id = 0;
+  uint32_t after_id = 0;  // entries with ids above this one (0: from the start)
 };
 struct EntityEntry {
   uint32_t entity_id = 0;
@@ -197,8 +206,11 @@ struct EntityEntry {
 struct EntityList {
   static constexpr MessageType kType = MessageType::kEntityList;
   uint32_t request_id = 0;
-  std::vector<EntityEntry> entities;
+  std::vector<EntityEntry> entities;  // ascending ids
+  bool complete = true;               // false: ask again after the last id listed
 };
+// Bytes of one EntityList entry on the wire.
+size_t EntityEntryBytes(const EntityEntry& entry);
 struct EntityCreate {
   static constexpr MessageType kType = MessageType::kEntityCreate;
   uint32_t request_id = 0;
@@ -292,6 +304,11 @@ struct Event {
 struct Events {
   static constexpr MessageType kType = MessageType::kEvents;
   std::vector<Event> events;
+};
+// Writes as Events (message_serialize.h): the first events of a sender's fixed pool.
+struct EventsView {
+  static constexpr MessageType kType = MessageType::kEvents;
+  std::span<Event> events;
 };
 struct PoseQuery {
   static constexpr MessageType kType = MessageType::kPoseQuery;

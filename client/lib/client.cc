@@ -1,12 +1,12 @@
 #include "client/lib/client.h"
 
+#include <poll.h>
+
 #include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <fstream>
 #include <sstream>
-
-#include <poll.h>
 
 #include "anim/default_rig/sha256.h"
 #include "protocol/frame.h"
@@ -49,10 +49,8 @@ Client::Client(ClientOptions options, Clock* clock)
 }
 
 EntityState* Client::FindEntity(uint32_t id) {
-  for (auto& e : entities_) {
-    if (e->id == id) return e.get();
-  }
-  return nullptr;
+  const auto it = by_id_.find(id);
+  return it == by_id_.end() ? nullptr : it->second;
 }
 
 EntityState* Client::FindEntityByName(const std::string& name) {
@@ -155,8 +153,8 @@ bool Client::SyncTime(std::string* error) {
         *error = "connection lost: " + connection_.last_error();
         return false;
       }
-      if (view.type == MessageType::kPong && protocol::DecodeMessage(view, pong) == WireError::kNone &&
-          pong.ping_id == ping.ping_id) {
+      if (view.type == MessageType::kPong &&
+          protocol::DecodeMessage(view, pong) == WireError::kNone && pong.ping_id == ping.ping_id) {
         OnPong(pong);
         got = true;
       } else {
@@ -169,32 +167,69 @@ bool Client::SyncTime(std::string* error) {
 }
 
 void Client::SetupEntity(const protocol::EntityEntry& entry, RigState* rig) {
+  if (FindEntity(entry.entity_id) != nullptr) return;
   auto e = std::make_unique<EntityState>();
   e->id = entry.entity_id;
   e->name = entry.name;
   e->rig = entry.rig;
   e->graph = entry.graph;
   e->rig_state = rig;
-  const protocol::RigCodec& codec = rig->codec;
-  const size_t joints = static_cast<size_t>(codec.num_joints());
-  e->baselines = protocol::PoseHistory(codec, 64);
-  e->staging.Resize(codec);
-  e->joint_scratch.resize(joints);
-  e->frames = JitterBuffer(codec.num_joints(), codec.num_morph_weights, options_.jitter_capacity);
-  e->assemblies.resize(4);
-  for (EntityState::PieceAssembly& a : e->assemblies) {
-    a.pose.Resize(codec);
-    a.palette.resize(joints);
-    a.morphs.resize(static_cast<size_t>(codec.num_morph_weights));
-    a.covered.resize(joints);
-  }
+  e->frames =
+      JitterBuffer(rig->codec.num_joints(), rig->codec.num_morph_weights, options_.jitter_capacity);
+  receiver_.Add(entry.entity_id, rig->codec);
+  by_id_[e->id] = e.get();
   entities_.push_back(std::move(e));
+}
+
+bool Client::ListEntities(std::string* error) {
+  uint32_t after = 0;
+  while (true) {
+    protocol::EntityListRequest request;
+    request.request_id = next_request_++;
+    request.after_id = after;
+    protocol::EntityList list;
+    if (!Request(request, request.request_id, &list, error)) return false;
+    for (const protocol::EntityEntry& entry : list.entities) {
+      auto it = rigs_.find(entry.rig);
+      if (it == rigs_.end()) {
+        protocol::RigInfoRequest rig_request;
+        rig_request.request_id = next_request_++;
+        rig_request.rig = entry.rig;
+        protocol::RigInfo info;
+        if (!Request(rig_request, rig_request.request_id, &info, error)) return false;
+        auto rig = std::make_unique<RigState>();
+        rig->name = info.rig;
+        rig->hash = info.content_hash;
+        rig->joint_names = std::move(info.joint_names);
+        rig->codec = std::move(info.codec);
+        rig->size_h = info.size_h;
+        it = rigs_.emplace(entry.rig, std::move(rig)).first;
+      }
+      SetupEntity(entry, it->second.get());
+    }
+    if (list.complete || list.entities.empty()) return true;
+    after = list.entities.back().entity_id;
+  }
+}
+
+void Client::MaybeRefreshEntities() {
+  // Blocks of an entity we do not know (created after our list): re-read the list, at most
+  // once a second.
+  if (!refresh_entities_) return;
+  const int64_t now = clock_->NowNs();
+  if (now < next_refresh_ns_) return;
+  refresh_entities_ = false;
+  next_refresh_ns_ = now + 1'000'000'000;
+  std::string error;
+  if (!ListEntities(&error)) last_error_ = "entity list refresh: " + error;
 }
 
 void Client::AttachOffline(const protocol::HelloAnswer& hello,
                            const std::vector<protocol::EntityEntry>& entities,
                            const std::vector<protocol::RigInfo>& rigs) {
   entities_.clear();
+  by_id_.clear();
+  receiver_.Clear();
   tick_rate_hz_ = hello.tick_rate_hz;
   period_ns_ = 1'000'000'000 / std::max<int>(1, hello.tick_rate_hz);
   session_id_ = hello.session_id;
@@ -205,6 +240,7 @@ void Client::AttachOffline(const protocol::HelloAnswer& hello,
     rig->hash = info.content_hash;
     rig->joint_names = info.joint_names;
     rig->codec = info.codec;
+    rig->size_h = info.size_h;
     rigs_[info.rig] = std::move(rig);
   }
   for (const protocol::EntityEntry& entry : entities) {
@@ -228,6 +264,9 @@ bool Client::Connect(std::string* error) {
   ready_ = false;
   synced_ = false;
   entities_.clear();
+  by_id_.clear();
+  receiver_.Clear();
+  refresh_entities_ = false;
   udp_.Close();
   udp_state_ = UdpState::kOff;
   rx_window_.Reset();
@@ -253,39 +292,24 @@ bool Client::Connect(std::string* error) {
     connection_.Close();
     return false;
   }
-  protocol::EntityListRequest list_request;
-  list_request.request_id = next_request_++;
-  protocol::EntityList list;
-  if (!Request(list_request, list_request.request_id, &list, error)) {
+  if (!ListEntities(error)) {
     connection_.Close();
     return false;
   }
-  for (const protocol::EntityEntry& entry : list.entities) {
-    auto it = rigs_.find(entry.rig);
-    if (it == rigs_.end()) {
-      protocol::RigInfoRequest rig_request;
-      rig_request.request_id = next_request_++;
-      rig_request.rig = entry.rig;
-      protocol::RigInfo info;
-      if (!Request(rig_request, rig_request.request_id, &info, error)) {
-        connection_.Close();
-        return false;
-      }
-      auto rig = std::make_unique<RigState>();
-      rig->name = info.rig;
-      rig->hash = info.content_hash;
-      rig->joint_names = std::move(info.joint_names);
-      rig->codec = std::move(info.codec);
-      it = rigs_.emplace(entry.rig, std::move(rig)).first;
-    }
-    SetupEntity(entry, it->second.get());
-  }
   if (options_.subscribe && options_.transport == protocol::Transport::kUdp) {
     // Bind first so the first frames already reach a proven address.
-    const uint16_t port = options_.udp_port != 0 ? options_.udp_port : answer.udp_port;
-    const std::string host = options_.udp_host.empty() ? options_.host : options_.udp_host;
+    // Where the TCP connection went, unless the daemon advertises another endpoint (or the
+    // options override it).
+    uint16_t port = options_.port;
+    std::string host = options_.host;
+    if (answer.udp_mode == protocol::UdpMode::kAdvertised) {
+      host = answer.udp_host;
+      port = answer.udp_port;
+    }
+    if (options_.udp_port != 0) port = options_.udp_port;
+    if (!options_.udp_host.empty()) host = options_.udp_host;
     std::string why;
-    if (port == 0) {
+    if (answer.udp_mode == protocol::UdpMode::kNone) {
       why = "the daemon offers no UDP stream";
     } else if (udp_.Open(host, port, &why)) {
       BeginUdpBind();
@@ -296,7 +320,8 @@ bool Client::Connect(std::string* error) {
         DrainUdp();
         ServiceUdp();
       }
-      if (udp_state_ != UdpState::kBound) why = "no bind answer from " + host + ":" + std::to_string(port);
+      if (udp_state_ != UdpState::kBound)
+        why = "no bind answer from " + host + ":" + std::to_string(port);
     }
     if (udp_state_ == UdpState::kBound) {
       transport_ = protocol::Transport::kUdp;
@@ -344,7 +369,9 @@ bool Client::Poll(int timeout_ms) {
     if (now < next_reconnect_ns_) {
       const int64_t wait_ms = std::min<int64_t>(timeout_ms, (next_reconnect_ns_ - now) / 1'000'000);
       if (wait_ms > 0) {
-        struct timespec ts{static_cast<time_t>(wait_ms / 1000), static_cast<long>((wait_ms % 1000) * 1'000'000)};
+        struct timespec ts {
+          static_cast<time_t>(wait_ms / 1000), static_cast<long>((wait_ms % 1000) * 1'000'000)
+        };
         nanosleep(&ts, nullptr);
       }
       return false;
@@ -360,6 +387,7 @@ bool Client::Poll(int timeout_ms) {
   const int64_t deadline = clock_->NowNs() + int64_t{timeout_ms} * 1'000'000;
   while (connection_.connected()) {
     MaybePing();
+    MaybeRefreshEntities();
     const int64_t left_ms = std::max<int64_t>(0, (deadline - clock_->NowNs()) / 1'000'000);
     MessageView view;
     std::span<const uint8_t> framed;
@@ -419,14 +447,7 @@ bool Client::Dispatch(const MessageView& view, std::span<const uint8_t> framed) 
 }
 
 void Client::OnFrame(const MessageView& view, size_t framed_bytes) {
-  protocol::FrameView frame;
-  if (protocol::ReadFrame(view.payload, frame) != WireError::kNone || frame.block_count == 0) {
-    ++decode_failures_;
-    return;
-  }
-  playout_.Observe(frame.tick, ServerTickNow());
-  ack_.acks.clear();
-  DecodeBlocks(frame, framed_bytes, protocol::kMaxListIds);
+  AcceptFrame(view.payload, framed_bytes);
   if (!ack_.acks.empty()) {
     size_t written = 0;
     if (protocol::EncodeMessage(ack_, ack_bytes_, written) == WireError::kNone) {
@@ -435,176 +456,48 @@ void Client::OnFrame(const MessageView& view, size_t framed_bytes) {
   }
 }
 
-// A pose of `tick` decoded completely: keep it as a baseline (compact), show it, acknowledge it.
-bool Client::CompletePose(EntityState& e, uint32_t tick, const protocol::QuantizedPose* compact,
-                          const EntityState::PieceAssembly* raw) {
-  const protocol::RigCodec& codec = e.rig_state->codec;
-  if (compact != nullptr) {
-    protocol::QuantizedPose* stored = e.baselines.Insert(tick);
-    if (stored == nullptr) return false;  // older than every baseline held: stale
-    *stored = *compact;
-    JitterBuffer::Frame* slot = e.frames.Insert(tick);
-    if (slot != nullptr) {
-      protocol::ReconstructPalette(codec, *compact, slot->palette, e.joint_scratch);
-      const float* m = compact->model;
-      slot->model = glm::mat4(glm::vec4(m[0], m[1], m[2], 0), glm::vec4(m[3], m[4], m[5], 0),
-                              glm::vec4(m[6], m[7], m[8], 0), glm::vec4(m[9], m[10], m[11], 1));
-      std::copy(compact->morph_weights.begin(), compact->morph_weights.end(), slot->morphs.begin());
-    }
-  } else if (raw != nullptr) {
-    JitterBuffer::Frame* slot = e.frames.Insert(tick);
-    if (slot == nullptr) return false;
-    std::copy(raw->palette.begin(), raw->palette.end(), slot->palette.begin());
-    slot->model = raw->model;
-    std::copy(raw->morphs.begin(), raw->morphs.end(), slot->morphs.begin());
+void Client::AcceptFrame(std::span<const uint8_t> body, size_t arrived_bytes) {
+  ack_.acks.clear();
+  protocol::FrameView frame;
+  if (protocol::ReadFrame(body, frame) != WireError::kNone || frame.block_count == 0) {
+    ++decode_failures_;
+    return;
   }
-  if (!e.any_completed || static_cast<int32_t>(tick - e.newest_completed) > 0) {
-    e.newest_completed = tick;
-    e.any_completed = true;
-  }
-  return true;
-}
-
-void Client::DecodeBlocks(const protocol::FrameView& frame, size_t framed_bytes, size_t ack_limit) {
+  playout_.Observe(frame.tick, ServerTickNow());
   const int64_t now = clock_->NowNs();
   const double tick_time =
       static_cast<double>(ref_tick_start_ns_) +
       static_cast<double>(static_cast<int64_t>(frame.tick) - static_cast<int64_t>(ref_tick_)) *
           static_cast<double>(period_ns_);
   const double latency = static_cast<double>(now) + offset_ns_ - tick_time;
-  const size_t header_share =
-      (framed_bytes - frame.blocks.size()) / static_cast<size_t>(std::max(1, frame.block_count));
-  auto report = [&](const EntityState& e, protocol::Encoding encoding, size_t bytes, bool keyframe) {
-    ++frames_decoded_;
-    if (!on_frame) return;
-    FrameInfo info;
-    info.entity_id = e.id;
-    info.tick = frame.tick;
-    info.encoding = encoding;
-    info.bytes = bytes;
-    info.latency_ns = latency;
-    info.keyframe = keyframe;
-    on_frame(info);
-  };
-  protocol::ByteReader reader(frame.blocks);
-  for (int k = 0; k < frame.block_count; ++k) {
-    const size_t before = reader.position();
-    protocol::BlockHeader header;
-    if (!protocol::ReadBlockHeader(reader, header)) {
-      ++decode_failures_;
-      return;
-    }
-    const size_t block_bytes = reader.position() - before + header_share;
-    EntityState* e = FindEntity(header.entity_id);
-    if (e == nullptr) {
-      ++decode_failures_;  // unknown entity (listed later)
-      continue;
-    }
-    const protocol::RigCodec& codec = e->rig_state->codec;
-    const bool compact = header.encoding == protocol::Encoding::kCompact;
-    if (e->frames.Find(frame.tick) != nullptr) continue;  // already shown (duplicate)
-    protocol::Baselines base;
-    if (compact) {
-      if (header.baseline_count >= 1) base.a = e->baselines.Find(frame.tick - header.age_a);
-      if (header.baseline_count >= 2) {
-        base.b = e->baselines.Find(frame.tick - header.age_a - header.gap_b);
-      }
-    }
-    if (!header.piece) {
-      if (!compact) {
-        glm::mat4 model(1.0f);
-        if (protocol::DecodeRawBlock(codec, header, e->joint_scratch, model, e->staging.morph_weights) !=
-            WireError::kNone) {
-          ++decode_failures_;
-          continue;
+  protocol::StreamReceiver::FrameStats stats;
+  receiver_.AcceptFrame(
+      body, arrived_bytes,
+      [&](const protocol::ReceivedPose& pose) {
+        ++frames_decoded_;
+        if (EntityState* e = FindEntity(pose.entity_id)) {
+          if (JitterBuffer::Frame* slot = e->frames.Insert(pose.tick)) {
+            std::copy(pose.palette.begin(), pose.palette.end(), slot->palette.begin());
+            slot->model = pose.model;
+            std::copy(pose.morph_weights.begin(), pose.morph_weights.end(), slot->morphs.begin());
+          }
         }
-        JitterBuffer::Frame* slot = e->frames.Insert(frame.tick);
-        if (slot == nullptr) continue;
-        std::copy(e->joint_scratch.begin(), e->joint_scratch.end(), slot->palette.begin());
-        slot->model = model;
-        std::copy(e->staging.morph_weights.begin(), e->staging.morph_weights.end(), slot->morphs.begin());
-        report(*e, header.encoding, block_bytes, false);
-        continue;
-      }
-      if (const WireError de = protocol::DecodeCompactBlock(codec, header, frame.tick, base, e->staging);
-          de != WireError::kNone) {
-        last_error_ = std::string("compact block: ") + protocol::ToString(de);
-        ++decode_failures_;
-        continue;
-      }
-      if (!CompletePose(*e, frame.tick, &e->staging, nullptr)) continue;
-      if (ack_.acks.size() < ack_limit) ack_.acks.push_back({e->id, frame.tick});
-      report(*e, header.encoding, block_bytes, header.baseline_count == 0);
-      continue;
-    }
-    // A piece: find (or start) the assembly of this tick; every piece must agree on encoding
-    // and baselines.
-    const int joints = codec.num_joints();
-    if (header.range.count == 0 || header.range.first + header.range.count > joints) {
-      ++decode_failures_;
-      continue;
-    }
-    if (e->any_completed && static_cast<int32_t>(e->newest_completed - frame.tick) >
-                                protocol::BaselineTracker::kWindow) {
-      continue;  // stale
-    }
-    EntityState::PieceAssembly* as = nullptr;
-    for (auto& a : e->assemblies) {
-      if (a.active && a.tick == frame.tick) as = &a;
-    }
-    if (as == nullptr) {
-      for (auto& a : e->assemblies) {
-        if (!a.active) {
-          as = &a;
-          break;
-        }
-        if (as == nullptr || static_cast<int32_t>(a.tick - as->tick) < 0) as = &a;
-      }
-      as->active = true;
-      as->tick = frame.tick;
-      as->encoding = header.encoding;
-      as->baseline_count = header.baseline_count;
-      as->age_a = header.age_a;
-      as->gap_b = header.gap_b;
-      std::fill(as->covered.begin(), as->covered.end(), 0);
-      as->covered_count = 0;
-      as->has_first = false;
-      as->bytes = 0;
-    }
-    if (as->encoding != header.encoding || as->baseline_count != header.baseline_count ||
-        as->age_a != header.age_a || as->gap_b != header.gap_b) {
-      last_error_ = "pieces of one tick disagree on encoding or baselines";
-      ++decode_failures_;
-      continue;
-    }
-    bool overlap = false;
-    for (int j = header.range.first; j < header.range.first + header.range.count; ++j) {
-      overlap = overlap || as->covered[static_cast<size_t>(j)] != 0;
-    }
-    if (overlap) continue;  // a duplicate piece
-    WireError de = WireError::kNone;
-    if (compact) {
-      de = protocol::DecodeCompactBlock(codec, header, frame.tick, base, as->pose);
-    } else {
-      de = protocol::DecodeRawBlock(codec, header, as->palette, as->model, as->morphs);
-    }
-    if (de != WireError::kNone) {
-      last_error_ = std::string(compact ? "compact" : "raw") + " piece: " + protocol::ToString(de);
-      ++decode_failures_;
-      continue;
-    }
-    for (int j = header.range.first; j < header.range.first + header.range.count; ++j) {
-      as->covered[static_cast<size_t>(j)] = 1;
-    }
-    as->covered_count += header.range.count;
-    as->has_first = as->has_first || header.range.first == 0;
-    as->bytes += block_bytes;
-    if (as->covered_count < joints || !as->has_first) continue;
-    as->active = false;
-    if (!CompletePose(*e, frame.tick, compact ? &as->pose : nullptr, compact ? nullptr : as)) continue;
-    if (compact && ack_.acks.size() < ack_limit) ack_.acks.push_back({e->id, frame.tick});
-    report(*e, header.encoding, as->bytes, compact && header.baseline_count == 0);
-  }
+        if (!on_frame) return;
+        FrameInfo info;
+        info.entity_id = pose.entity_id;
+        info.tick = pose.tick;
+        info.encoding = pose.encoding;
+        info.bytes = pose.bytes;
+        info.latency_ns = latency;
+        info.keyframe = pose.keyframe;
+        on_frame(info);
+      },
+      &stats, protocol::kMaxListIds);
+  decode_failures_ += static_cast<uint64_t>(stats.rejected + stats.unknown_entity);
+  if (stats.rejected > 0)
+    last_error_ = std::string("block: ") + protocol::ToString(stats.last_error);
+  if (stats.unknown_entity > 0) refresh_entities_ = true;
+  ack_.acks = receiver_.acks();
 }
 
 void Client::SendUdp(std::span<const uint8_t> datagram) {
@@ -622,7 +515,8 @@ void Client::BeginUdpBind() {
   h.type = protocol::DatagramType::kBind;
   h.sequence = tx_sequence_++;
   protocol::DatagramBind bind{session_id_, cookie_};
-  const size_t n = protocol::WriteBind(bind, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
+  const size_t n =
+      protocol::WriteBind(bind, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
   const std::span<uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + n);
   if (n == 0 || !protocol::SealDatagram(h, datagram)) return;
   SendUdp(datagram);
@@ -636,14 +530,16 @@ void Client::SendUdpAcks() {
   do {
     const size_t n = std::min(protocol::kMaxDatagramAcks, ack_.acks.size() - at);
     udp_ack_.cookie = address_token_;
-    udp_ack_.acks.assign(ack_.acks.begin() + static_cast<long>(at), ack_.acks.begin() + static_cast<long>(at + n));
+    udp_ack_.acks.assign(ack_.acks.begin() + static_cast<long>(at),
+                         ack_.acks.begin() + static_cast<long>(at + n));
     std::array<uint8_t, protocol::kDatagramHeaderBytes + 18 + 8 * protocol::kMaxDatagramAcks> out{};
     protocol::DatagramHeader h;
     h.type = protocol::DatagramType::kFrameAck;
     h.sequence = tx_sequence_++;
     h.ack = rx_window_.newest();
     h.ack_bits = rx_window_.ack_bits();
-    const size_t size = protocol::WriteFrameAck(udp_ack_, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
+    const size_t size = protocol::WriteFrameAck(
+        udp_ack_, std::span<uint8_t>(out).subspan(protocol::kDatagramHeaderBytes));
     const std::span<uint8_t> datagram(out.data(), protocol::kDatagramHeaderBytes + size);
     if (size == 0 || !protocol::SealDatagram(h, datagram)) return;
     SendUdp(datagram);
@@ -675,7 +571,8 @@ bool Client::HandleDatagram(std::span<const uint8_t> datagram) {
   udp_stats_.bytes += datagram.size();
   protocol::DatagramHeader header;
   std::span<const uint8_t> payload;
-  if (const WireError err = protocol::ReadDatagram(datagram, header, payload); err != WireError::kNone) {
+  if (const WireError err = protocol::ReadDatagram(datagram, header, payload);
+      err != WireError::kNone) {
     ++udp_stats_.rejected;
     udp_stats_.damaged += err == WireError::kBadChecksum;
     return false;
@@ -708,9 +605,7 @@ bool Client::HandleDatagram(std::span<const uint8_t> datagram) {
     ++udp_stats_.replayed;
     return false;
   }
-  playout_.Observe(frame.tick, ServerTickNow());
-  ack_.acks.clear();
-  DecodeBlocks(frame, datagram.size(), protocol::kMaxListIds);
+  AcceptFrame(payload, datagram.size());
   if (!ack_.acks.empty()) SendUdpAcks();
   return true;
 }
@@ -761,7 +656,8 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
   if (options_.asset_cache_dir) {
     std::ifstream in(*options_.asset_cache_dir / name, std::ios::binary);
     if (in) {
-      std::vector<uint8_t> cached((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      std::vector<uint8_t> cached((std::istreambuf_iterator<char>(in)),
+                                  std::istreambuf_iterator<char>());
       if (default_rig::Sha256(cached) == hash) {
         assets_[hash] = cached;
         *bytes = std::move(cached);
@@ -779,7 +675,8 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     protocol::AssetChunk chunk;
     if (!Request(fetch, fetch.request_id, &chunk, error)) return false;
     if (chunk.offset != out.size() || chunk.total_bytes > protocol::kMaxAssetBytes ||
-        out.size() + chunk.data.size() > chunk.total_bytes || (chunk.data.empty() && out.size() < chunk.total_bytes)) {
+        out.size() + chunk.data.size() > chunk.total_bytes ||
+        (chunk.data.empty() && out.size() < chunk.total_bytes)) {
       *error = "asset chunk out of sequence";
       return false;
     }
@@ -796,7 +693,8 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     const std::filesystem::path tmp = *options_.asset_cache_dir / (name + ".tmp");
     {
       std::ofstream file(tmp, std::ios::binary | std::ios::trunc);
-      file.write(reinterpret_cast<const char*>(out.data()), static_cast<std::streamsize>(out.size()));
+      file.write(reinterpret_cast<const char*>(out.data()),
+                 static_cast<std::streamsize>(out.size()));
     }
     std::filesystem::rename(tmp, *options_.asset_cache_dir / name, ec);
   }

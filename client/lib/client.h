@@ -8,13 +8,13 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <glm/glm.hpp>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 #include "client/lib/connection.h"
 #include "client/lib/jitter_buffer.h"
@@ -23,6 +23,7 @@
 #include "protocol/frame.h"
 #include "protocol/messages.h"
 #include "protocol/palette_codec.h"
+#include "protocol/stream_receiver.h"
 
 namespace posecast::client {
 
@@ -51,16 +52,19 @@ struct ClientOptions {
   double interpolation_delay_ticks = 2.0;  // fixed render delay when !adaptive_delay
   bool adaptive_delay = true;              // RenderTick() delay follows measured jitter
   PlayoutDelay::Options playout;
-  int jitter_capacity = 16;                // frames held per entity
+  int jitter_capacity = 16;  // frames held per entity
   // Frames over UDP (PROTOCOL.md §8): bind with the hello's cookie, prove the address with the
   // bind_ack's token, subscribe with transport udp. Without a bind_ack in bind_timeout_ms the
   // client streams over TCP (when udp_fallback_to_tcp) and says so in last_error().
   protocol::Transport transport = protocol::Transport::kTcp;
-  std::string udp_host;        // empty: the daemon's host (tests point this at a proxy)
-  uint16_t udp_port = 0;       // 0: HelloAnswer.udp_port
+  // Where datagrams go: by default where the TCP connection went (host and port), unless the
+  // daemon advertises another UDP endpoint (HelloAnswer). Set both to override (tests point
+  // them at a proxy of the UDP port alone).
+  std::string udp_host;   // empty: as above
+  uint16_t udp_port = 0;  // 0: as above
   int bind_timeout_ms = 1000;
   bool udp_fallback_to_tcp = true;
-  int keepalive_ms = 250;      // frame_ack keep-alive while bound
+  int keepalive_ms = 250;  // frame_ack keep-alive while bound
   std::optional<std::filesystem::path> asset_cache_dir;
 };
 
@@ -69,36 +73,14 @@ struct RigState {
   protocol::ContentHash hash{};
   std::vector<std::string> joint_names;
   protocol::RigCodec codec;
+  float size_h = 1.0f;  // H: skinned vertices are within 1e-4 * H of the server's (scale 1)
 };
 
 struct EntityState {
   uint32_t id = 0;
   std::string name, rig, graph;
   const RigState* rig_state = nullptr;
-  protocol::PoseHistory baselines;  // compact poses decoded (what we acknowledge)
-  protocol::QuantizedPose staging;
-  std::vector<glm::mat4> joint_scratch;
-  JitterBuffer frames;
-  // UDP pieces (§6) of a tick being assembled: decoded piece by piece, complete when every
-  // joint is covered. A few ticks at once (pieces of consecutive ticks may interleave).
-  struct PieceAssembly {
-    bool active = false;
-    uint32_t tick = 0;
-    protocol::Encoding encoding = protocol::Encoding::kCompact;
-    uint8_t baseline_count = 0;
-    uint32_t age_a = 0, gap_b = 0;
-    protocol::QuantizedPose pose;        // compact
-    std::vector<glm::mat4> palette;      // raw
-    glm::mat4 model{1.0f};
-    std::vector<float> morphs;
-    std::vector<uint8_t> covered;        // per FK position (compact) / palette index (raw)
-    int covered_count = 0;
-    bool has_first = false;
-    size_t bytes = 0;
-  };
-  std::vector<PieceAssembly> assemblies;
-  uint32_t newest_completed = 0;
-  bool any_completed = false;
+  JitterBuffer frames;  // decoded poses (protocol::StreamReceiver decodes them)
 };
 
 // One decoded block, reported to on_frame (for tools measuring the stream).
@@ -131,7 +113,8 @@ class Client {
                  std::string* error);
   // Fetches a rig asset by content hash (memory cache, then the disk cache, then the daemon in
   // chunks; verified against the hash).
-  bool FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes, std::string* error);
+  bool FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes,
+                  std::string* error);
 
   const std::vector<std::unique_ptr<EntityState>>& entities() const { return entities_; }
   EntityState* FindEntity(uint32_t id);
@@ -143,7 +126,8 @@ class Client {
   // With adaptive_delay the delay is the playout delay (measured lateness + k * jitter, slewed).
   double RenderTick() {
     const double now = ServerTickNow();
-    return now - (options_.adaptive_delay ? playout_.Update(now) : options_.interpolation_delay_ticks);
+    return now -
+           (options_.adaptive_delay ? playout_.Update(now) : options_.interpolation_delay_ticks);
   }
   // Interpolated palette and model matrix of an entity at a fractional tick.
   bool Sample(uint32_t entity_id, double tick, std::span<glm::mat4> palette, glm::mat4* model,
@@ -186,10 +170,13 @@ class Client {
   bool Request(const auto& message, uint32_t request_id, Answer* answer, std::string* error);
   bool Dispatch(const protocol::MessageView& view, std::span<const uint8_t> framed);
   void OnFrame(const protocol::MessageView& view, size_t framed_bytes);
-  void DecodeBlocks(const protocol::FrameView& frame, size_t framed_bytes, size_t ack_limit);
-  bool CompletePose(EntityState& e, uint32_t tick, const protocol::QuantizedPose* compact,
-                    const EntityState::PieceAssembly* raw);
+  // One frame body (TCP message or UDP datagram, `arrived_bytes` in all); acks go to ack_.acks.
+  void AcceptFrame(std::span<const uint8_t> body, size_t arrived_bytes);
   void SetupEntity(const protocol::EntityEntry& entry, RigState* rig);
+  // Lists every entity (paged), fetching the RigInfo of rigs not known yet; adds entities not
+  // known yet. False with *error when a request fails.
+  bool ListEntities(std::string* error);
+  void MaybeRefreshEntities();
   void SendUdp(std::span<const uint8_t> datagram);
   void SendUdpAcks();
   void DrainUdp();
@@ -208,6 +195,10 @@ class Client {
   int64_t period_ns_ = 16'666'667;
   std::map<std::string, std::unique_ptr<RigState>> rigs_;
   std::vector<std::unique_ptr<EntityState>> entities_;
+  std::unordered_map<uint32_t, EntityState*> by_id_;
+  protocol::StreamReceiver receiver_;
+  bool refresh_entities_ = false;  // blocks of an entity not listed yet arrived
+  int64_t next_refresh_ns_ = 0;
   std::map<protocol::ContentHash, std::vector<uint8_t>> assets_;
   // Time sync: server = client + offset. Tick reference from the best pong.
   double offset_ns_ = 0.0, rtt_ns_ = 0.0;

@@ -194,7 +194,7 @@ void ParseLimits(Parser& p, const toml::table& table, Limits& limits) {
     } else if (key == "history_ticks") {
       if (p.Int(node, place, 1, 100000, &v)) limits.history_ticks = static_cast<int>(v);
     } else if (key == "max_entities") {
-      if (p.Int(node, place, 1, 4096, &v)) limits.max_entities = static_cast<int>(v);
+      if (p.Int(node, place, 1, 65536, &v)) limits.max_entities = static_cast<int>(v);
     } else {
       p.Problem(place, "unknown key");
     }
@@ -293,6 +293,12 @@ ConfigResult ParseConfig(std::string_view text, std::string_view label,
     } else if (key == "metrics") {
       HostPort metrics;
       if (p.Address(node, key, &metrics)) config.metrics = metrics;
+    } else if (key == "advertise_udp") {
+      HostPort advertised;
+      if (p.Address(node, key, &advertised)) {
+        if (advertised.port == 0) p.Problem(key, "needs a port (the UDP port clients send to)");
+        else config.advertise_udp = advertised;
+      }
     } else if (key == "state_dir") {
       std::string dir;
       if (p.String(node, key, &dir)) {

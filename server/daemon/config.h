@@ -35,7 +35,7 @@ struct Limits {
   size_t send_queue_bytes = 8u << 20;     // per session, control replies waiting
   int64_t write_stall_timeout_ns = 5'000'000'000;  // a write in flight this long: disconnect
   int history_ticks = 120;                // pose history per entity
-  int max_entities = 1024;                // live entities (config + EntityCreate), <= 4096
+  int max_entities = 1024;                // live entities (config + EntityCreate), <= 65536
 };
 
 struct RigConfig {
@@ -73,6 +73,9 @@ struct EntityConfig {
 struct DaemonConfig {
   HostPort listen{"127.0.0.1", 7430};
   std::optional<HostPort> metrics;
+  // The UDP endpoint HelloAnswer names when clients must not send to the host and port they
+  // reached over TCP (a UDP port mapped elsewhere than the TCP one).
+  std::optional<HostPort> advertise_udp;
   std::optional<std::filesystem::path> state_dir;
   int64_t state_interval_ns = 5'000'000'000;
   int tick_rate_hz = 60;
@@ -93,7 +96,7 @@ struct ConfigResult {
 
 // Parses TOML text (label names it in problems) on top of the defaults; paths resolve against
 // base_dir. Keys:
-//   listen = "H:P"  metrics = "H:P"  state_dir = "DIR"  state_interval = "5s"
+//   listen = "H:P"  metrics = "H:P"  advertise_udp = "H:P"  state_dir = "DIR"  state_interval = "5s"
 //   tick_rate = 60  workers = 1  controller_tokens = ["t1", ...]  (or controller_token = "t")
 //   [limits] max_clients, handshake_timeout ("5s"), max_message_bytes, max_messages_per_second,
 //            message_burst, send_queue_frames, send_queue_bytes, write_stall_timeout,

@@ -11,14 +11,6 @@ namespace posecast::daemon {
 
 namespace {
 
-std::string RandomToken() {
-  std::random_device device;
-  static const char* kDigits = "0123456789abcdef";
-  std::string token;
-  for (int i = 0; i < 32; ++i) token.push_back(kDigits[device() & 15u]);
-  return token;
-}
-
 // A tiny HTTP/1.0 responder for GET /metrics: reads the request head (bounded), answers once,
 // closes. Anything else gets 404; a peer that never finishes its request is dropped after 2 s.
 class MetricsConnection : public std::enable_shared_from_this<MetricsConnection> {
@@ -115,16 +107,6 @@ Server::~Server() {
   if (wake_fd_ >= 0 && !wake_.is_open()) ::close(wake_fd_);
 }
 
-bool Server::IsControllerToken(const std::string& token) const {
-  for (const std::string& t : tokens_) {
-    if (t.size() != token.size()) continue;
-    unsigned char diff = 0;  // constant time for equal lengths
-    for (size_t i = 0; i < t.size(); ++i) diff |= static_cast<unsigned char>(t[i] ^ token[i]);
-    if (diff == 0) return true;
-  }
-  return false;
-}
-
 bool Server::Start() {
   EngineOptions options;
   options.tick_rate_hz = config_.tick_rate_hz;
@@ -149,10 +131,6 @@ bool Server::Start() {
   udp_ = std::make_unique<UdpTransport>(io_);
   udp_->set_clock([this] { return clock_.NowNs(); });
   udp_->core().on_slot_sent = [this](const Outbox::Slot& slot) { RecordTickToWire(slot); };
-  udp_->core().forward_tcp = [this](uint64_t id, std::span<const uint8_t> message) {
-    const auto it = sessions_.find(id);
-    if (it != sessions_.end()) it->second->SendMessageBytes(message);
-  };
   if (udp_->Open(endpoint.address(), listen_port_, &error)) {
     log_.Printf("posecastd: info udp_socket port=%u (frames for transport=udp subscriptions)", udp_->port());
   } else {
@@ -169,9 +147,13 @@ bool Server::Start() {
     m.port = metrics_acceptor_->local_endpoint().port();
     log_.Printf("posecastd: metrics on http://%s/metrics", m.ToString().c_str());
   }
-  tokens_ = config_.controller_tokens;
-  if (tokens_.empty()) tokens_.push_back(RandomToken());
-  log_.Printf("posecastd: controller token: %s", tokens_.front().c_str());
+  admission_ = std::make_unique<Admission>(config_.controller_tokens);
+  log_.Printf("posecastd: controller token: %s", admission_->first_token().c_str());
+  services_ = std::make_unique<SessionServices>(SessionServices{
+      *engine_, log_, clock_, config_.limits, counters_, *admission_, udp_.get(),
+      config_.advertise_udp, [this] { return sessions_.size(); },
+      [this](uint64_t id, const std::string& reason) { Remove(id, reason); },
+      [this](const Outbox::Slot& slot) { RecordTickToWire(slot); }});
   if (!engine_->AddRig({"default", "default"}, &error)) {
     log_.Printf("posecastd: error rig_load rig=default problem=\"%s\"", error.c_str());
     return false;
@@ -241,8 +223,8 @@ bool Server::Start() {
     log_.Printf("posecastd: info entity_created id=%u name=%s graph=%s", id, w.id.c_str(), w.graph.c_str());
   }
 
-  log_.Printf("posecastd: info config tick_rate_hz=%d workers=%d max_clients=%d entities=%zu state_dir=%s",
-              config_.tick_rate_hz, options.workers, config_.limits.max_clients,
+  log_.Printf("posecastd: info config tick_rate_hz=%d workers=%d threads=%d max_clients=%d entities=%zu state_dir=%s",
+              config_.tick_rate_hz, options.workers, engine_->threads(), config_.limits.max_clients,
               engine_->catalog()->entities.size(),
               config_.state_dir ? config_.state_dir->string().c_str() : "off");
   log_.Flush();
@@ -301,12 +283,12 @@ void Server::DoAccept() {
       counters_.accepted.fetch_add(1);
       if (static_cast<int>(sessions_.size()) >= config_.limits.max_clients) {
         counters_.refused_full.fetch_add(1);
-        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        auto session = std::make_shared<Session>(*services_, std::move(socket), next_session_id_++);
         sessions_[session->id()] = session;
         session->Start();
         session->Fail(protocol::ErrorCode::kServerFull, "too many clients", "server_full");
       } else {
-        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        auto session = std::make_shared<Session>(*services_, std::move(socket), next_session_id_++);
         sessions_[session->id()] = session;
         log_.Printf("posecastd: info session_open session=%llu peer=%s",
                     static_cast<unsigned long long>(session->id()), session->peer().c_str());
@@ -326,10 +308,7 @@ void Server::DoAcceptMetrics() {
 }
 
 void Server::Remove(uint64_t id, const std::string& reason) {
-  {
-    std::lock_guard<std::mutex> lock(counters_.disconnect_mutex);
-    ++counters_.disconnects[reason];
-  }
+  counters_.CountDisconnect(reason);
   log_.Printf("posecastd: info session_closed session=%llu reason=%s",
               static_cast<unsigned long long>(id), reason.c_str());
   // Deferred: the session may be inside one of its own handlers.

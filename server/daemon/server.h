@@ -13,28 +13,17 @@
 #include <string>
 #include <thread>
 
+#include "server/daemon/admission.h"
 #include "server/daemon/clock.h"
 #include "server/daemon/config.h"
 #include "server/daemon/engine.h"
 #include "server/daemon/log.h"
+#include "server/daemon/server_counters.h"
 #include "server/daemon/session.h"
 #include "server/daemon/state_store.h"
 #include "server/daemon/udp_transport.h"
 
 namespace posecast::daemon {
-
-struct ServerCounters {
-  std::atomic<uint64_t> accepted{0};
-  std::atomic<uint64_t> refused_full{0};
-  std::atomic<uint64_t> decode_errors{0};
-  std::atomic<uint64_t> bytes_written{0};
-  std::atomic<uint64_t> messages_received{0};
-  std::atomic<uint64_t> control_requests{0};
-  std::atomic<uint64_t> refused_control{0};
-  std::atomic<uint64_t> reloads{0};
-  std::mutex disconnect_mutex;
-  std::map<std::string, uint64_t> disconnects;  // by reason
-};
 
 class Server {
  public:
@@ -50,22 +39,11 @@ class Server {
   int Run(int64_t for_ns);
   void RequestStop();
 
-  // Used by sessions (I/O thread).
   Engine& engine() { return *engine_; }
   LogRing& log() { return log_; }
   const DaemonConfig& config() const { return config_; }
-  Clock& clock() { return clock_; }
-  ServerCounters& counters() { return counters_; }
-  // I/O thread only (the window has one writer): a frame slot finished going to its socket.
-  void RecordTickToWire(const Outbox::Slot& slot) {
-    if (slot.tick_start_ns > 0) tick_to_wire_.Add(clock_.NowNs() - slot.tick_start_ns);
-  }
-  bool IsControllerToken(const std::string& token) const;
-  void Remove(uint64_t id, const std::string& reason);
   std::string MetricsText();
-  UdpTransport* udp() { return udp_.get(); }  // null: no UDP socket
   uint16_t listen_port() const { return listen_port_; }
-  size_t session_count() const { return sessions_.size(); }
 
  private:
   void DoAccept();
@@ -73,6 +51,11 @@ class Server {
   void WaitSignal();
   void WaitWake();
   void Reload();
+  // I/O thread only (the window has one writer): a frame slot finished going to its socket.
+  void RecordTickToWire(const Outbox::Slot& slot) {
+    if (slot.tick_start_ns > 0) tick_to_wire_.Add(clock_.NowNs() - slot.tick_start_ns);
+  }
+  void Remove(uint64_t id, const std::string& reason);
 
   DaemonConfig config_;
   std::optional<std::filesystem::path> config_path_;
@@ -95,7 +78,8 @@ class Server {
   std::unique_ptr<UdpTransport> udp_;  // frames for transport=udp, on the listen port
   ServerCounters counters_;
   SampleWindow tick_to_wire_;  // tick start -> last byte of its frame handed to the kernel
-  std::vector<std::string> tokens_;
+  std::unique_ptr<Admission> admission_;
+  std::unique_ptr<SessionServices> services_;  // what sessions get of the server
 };
 
 }  // namespace posecast::daemon

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "anim/default_rig/sha256.h"
-#include "server/daemon/udp_frames.h"
+#include "protocol/frame_sink.h"
 
 namespace posecast::daemon {
 
@@ -296,7 +296,6 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
     while (Outbox::Slot* slot = peer.outbox->TakeOldest()) {
       size_t offset = 0;
       std::span<uint8_t> datagram;
-      bool tcp = false;
       bool unsent = false, sent_any = false;
       size_t batched = 0;
       const auto send_batch = [&] {
@@ -311,11 +310,7 @@ void UdpCore::Flush(int64_t now_ns, DatagramSink& sink) {
         batched = 0;
       };
       const std::span<uint8_t> records(slot->data.data(), slot->size);
-      while (NextUdpRecord(records, offset, datagram, &tcp)) {
-        if (tcp) {
-          if (forward_tcp) forward_tcp(id, datagram);
-          continue;
-        }
+      while (protocol::NextDatagramRecord(records, offset, datagram)) {
         if (!live) {
           unsent = true;
           continue;

@@ -11,7 +11,7 @@
 //   - unknown, malformed, replayed (per-session sequence window) or spoofed (wrong token, wrong
 //     source) datagrams get no answer and change nothing.
 //   - frames: the tick thread fills the session's UDP outbox with ready datagrams
-//     (udp_frames.h); Flush() stamps sequence/ack/ack bits and sends them without blocking
+//     (protocol/frame_sink.h); Flush() stamps sequence/ack/ack bits and sends them without blocking
 //     (a full socket buffer drops the datagram: a newer frame supersedes it).
 #pragma once
 
@@ -93,10 +93,9 @@ class UdpCore {
   // One datagram received from `from` (answers, if any, through sink).
   void OnDatagram(const UdpEndpoint& from, std::span<const uint8_t> bytes, int64_t now_ns,
                   DatagramSink& sink);
-  // Sends every queued frame datagram of every session with a proven, live address, and hands
-  // TCP-message records (Events) to forward_tcp whatever the UDP state.
+  // Sends every queued frame datagram of every session with a proven, live address (records
+  // written by protocol::DatagramFrameSink; sealed here).
   void Flush(int64_t now_ns, DatagramSink& sink);
-  std::function<void(uint64_t session_id, std::span<const uint8_t> message)> forward_tcp;
   // After the last datagram of a slot went to the socket (tick-start-to-wire measurement).
   std::function<void(const Outbox::Slot& slot)> on_slot_sent;
 

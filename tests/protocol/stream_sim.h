@@ -1,8 +1,9 @@
-// Simulated compact/raw streaming of one entity to one client on simulated ticks: the server
-// quantises each tick, codes against the newest acknowledged baselines, the "network" delays,
-// drops and reorders frames, the client decodes only against poses it holds and acknowledges
-// what it decoded. Used by the codec tests and the benchmark; measures what the issue defines:
-// all frame bytes received / (joints * frames received), and the max skinned-vertex error.
+// Simulated compact/raw streaming of one entity to one client on simulated ticks, through the
+// real stream code: the server side is a StreamSource (quantised each tick) and a StreamSender
+// writing TCP PaletteFrame messages, the client side a StreamReceiver; only the "network" is
+// simulated here (it delays, drops and reorders frames and acknowledgements). Used by the codec
+// tests and the benchmark; measures all frame bytes received / (joints * frames received) and
+// the max skinned-vertex error.
 #pragma once
 
 #include <algorithm>
@@ -14,7 +15,10 @@
 
 #include "protocol/frame.h"
 #include "protocol/messages.h"
+#include "protocol/frame_sink.h"
 #include "protocol/palette_codec.h"
+#include "protocol/stream_receiver.h"
+#include "protocol/stream_sender.h"
 
 namespace posecast::protocol::testing {
 
@@ -55,32 +59,22 @@ using SkinFunction = std::function<void(const std::vector<glm::mat4>&, std::vect
 
 inline StreamStats SimulateStream(const RigCodec& rig, const PoseFunction& pose,
                                   const SkinFunction& skin, const StreamConfig& cfg) {
+  constexpr uint32_t kEntity = 7;
   const int n = rig.num_joints();
   StreamStats stats;
   std::mt19937 rng(cfg.seed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
 
-  // Server state.
-  PoseHistory server_history(rig, 64);
-  BaselineTracker tracker;
-  std::vector<glm::mat4> scratch(n), palette(n);
-  QuantizedPose previous, quantized;
-  previous.Resize(rig);
-  quantized.Resize(rig);
-  bool have_previous = false;
+  StreamSource source(rig, kEntity);
+  StreamSender sender;
+  StreamReceiver receiver;
+  receiver.Add(kEntity, rig);
+  std::vector<glm::mat4> scratch(n), palette(n), exact(n);
   std::vector<float> morphs(static_cast<size_t>(rig.num_morph_weights), 0.0f);
-  std::vector<float> decoded_morphs(morphs.size(), 0.0f);
-
-  // Client state.
-  PoseHistory client_history(rig, BaselineTracker::kWindow);
-  QuantizedPose staging;
-  staging.Resize(rig);
-  std::vector<glm::mat4> decoded(n), client_scratch(n);
   std::vector<glm::vec3> exact_vertices, decoded_vertices;
 
   struct InFlight {
     int arrive;
-    uint32_t tick;
     std::vector<uint8_t> bytes;
   };
   std::vector<InFlight> downlink;
@@ -97,7 +91,7 @@ inline StreamStats SimulateStream(const RigCodec& rig, const PoseFunction& pose,
     // Acks arriving at the server this tick.
     for (auto it = uplink.begin(); it != uplink.end();) {
       if (it->arrive <= step) {
-        tracker.OnAck(it->tick);
+        sender.OnAck(it->tick);
         it = uplink.erase(it);
       } else {
         ++it;
@@ -109,46 +103,22 @@ inline StreamStats SimulateStream(const RigCodec& rig, const PoseFunction& pose,
       in.tick = tick;
       in.palette = palette;
       in.morph_weights = morphs;
-      FrameBuilder frame(std::span<uint8_t>(buffer).subspan(5), tick);
-      size_t written = 0;
-      WireError err = WireError::kNotRepresentable;
-      bool usable = false;
-      if (cfg.encoding == Encoding::kCompact) {
-        err = QuantizePose(rig, in, have_previous ? &previous : nullptr, scratch, quantized);
-        if (err == WireError::kNone) {
-          QuantizedPose* slot = server_history.Insert(tick);
-          *slot = quantized;
-          previous = *slot;
-          have_previous = true;
-          uint32_t a = 0, b = 0;
-          bool has_b = false;
-          Baselines base;
-          if (tracker.Newest(a, has_b, b)) {
-            base.a = server_history.Find(a);
-            base.b = has_b && base.a != nullptr ? server_history.Find(b) : nullptr;
-          }
-          if (base.a == nullptr) ++stats.keyframes_sent;
-          err = WriteCompactBlock(rig, 7, *slot, base, {}, frame.remaining(), written);
-          usable = err == WireError::kNone;
-        }
-      }
-      if (err != WireError::kNone) {
-        if (cfg.encoding == Encoding::kCompact) ++stats.raw_fallbacks;
-        err = WriteRawBlock(rig, 7, in, {}, frame.remaining(), written);
-      }
-      if (err == WireError::kNone && frame.Commit(written)) {
-        const size_t body = frame.Finish();
-        const size_t total = WriteMessageHeader(MessageType::kPaletteFrame, body, buffer);
-        tracker.OnSent(tick, usable);
+      source.Begin(in);
+      if (cfg.encoding == Encoding::kCompact) source.Quantize(scratch);
+      TcpFrameSink sink(buffer, tick);
+      const SentAs sent = sender.Send(source, cfg.encoding, sink);
+      const size_t total = sink.Finish();
+      stats.keyframes_sent += sent == SentAs::kKeyframe ? 1 : 0;
+      stats.raw_fallbacks += sent == SentAs::kRawFallback ? 1 : 0;
+      if (sent != SentAs::kNothing && total > 0) {
         ++stats.frames_sent;
         if (uniform(rng) >= cfg.loss) {
           const int jitter =
               cfg.reorder_jitter > 0
                   ? static_cast<int>(rng() % static_cast<uint32_t>(cfg.reorder_jitter + 1))
                   : 0;
-          downlink.push_back(
-              {step + cfg.downlink_ticks + jitter, tick,
-               std::vector<uint8_t>(buffer.begin(), buffer.begin() + static_cast<long>(total))});
+          downlink.push_back({step + cfg.downlink_ticks + jitter,
+                              std::vector<uint8_t>(buffer.begin(), buffer.begin() + static_cast<long>(total))});
         }
       } else {
         ++stats.other_errors;
@@ -163,52 +133,37 @@ inline StreamStats SimulateStream(const RigCodec& rig, const PoseFunction& pose,
       ++stats.frames_received;
       stats.bytes_received += f.bytes.size();
       MessageView message;
-      FrameView view;
-      BlockHeader h;
-      if (ReadMessage(f.bytes, message) != WireError::kNone ||
-          ReadFrame(message.payload, view) != WireError::kNone || view.block_count != 1) {
+      if (ReadMessage(f.bytes, message) != WireError::kNone) {
         ++stats.other_errors;
         continue;
       }
-      ByteReader br(view.blocks);
-      ReadBlockHeader(br, h);
-      glm::mat4 model(1.0f);
-      if (h.encoding == Encoding::kRaw) {
-        if (DecodeRawBlock(rig, h, decoded, model, decoded_morphs) != WireError::kNone) {
-          ++stats.other_errors;
-          continue;
-        }
-      } else {
-        Baselines base;
-        if (h.baseline_count >= 1) base.a = client_history.Find(view.tick - h.age_a);
-        if (h.baseline_count >= 2) base.b = client_history.Find(view.tick - h.age_a - h.gap_b);
-        const WireError err = DecodeCompactBlock(rig, h, view.tick, base, staging);
-        if (err == WireError::kMissingBaseline) {
+      StreamReceiver::FrameStats fs;
+      const bool read = receiver.AcceptFrame(
+          message.payload, f.bytes.size(),
+          [&](const ReceivedPose& got) {
+            ++stats.frames_decoded;
+            pose(got.tick, exact, morphs);
+            skin(exact, exact_vertices);
+            skin(std::vector<glm::mat4>(got.palette.begin(), got.palette.end()), decoded_vertices);
+            for (size_t v = 0; v < exact_vertices.size(); ++v) {
+              stats.max_vertex_error = std::max(
+                  stats.max_vertex_error,
+                  static_cast<double>(glm::length(exact_vertices[v] - decoded_vertices[v])));
+            }
+          },
+          &fs);
+      if (!read || fs.blocks != 1) {
+        ++stats.other_errors;
+        continue;
+      }
+      if (fs.rejected > 0) {
+        if (fs.last_error == WireError::kMissingBaseline) {
           ++stats.frames_missing_baseline;
-          continue;
-        }
-        if (err != WireError::kNone) {
+        } else {
           ++stats.other_errors;
-          continue;
         }
-        if (!ReconstructPalette(rig, staging, decoded, client_scratch)) {
-          ++stats.other_errors;
-          continue;
-        }
-        QuantizedPose* slot = client_history.Insert(view.tick);
-        if (slot == nullptr) continue;  // older than everything held: stale, not acknowledged
-        *slot = staging;
       }
-      ++stats.frames_decoded;
-      uplink.push_back({step + cfg.uplink_ticks, view.tick});
-      pose(view.tick, palette, morphs);
-      skin(palette, exact_vertices);
-      skin(decoded, decoded_vertices);
-      for (size_t v = 0; v < exact_vertices.size(); ++v) {
-        stats.max_vertex_error =
-            std::max(stats.max_vertex_error,
-                     static_cast<double>(glm::length(exact_vertices[v] - decoded_vertices[v])));
-      }
+      for (const FrameAckEntry& ack : receiver.acks()) uplink.push_back({step + cfg.uplink_ticks, ack.tick});
     }
   }
   return stats;

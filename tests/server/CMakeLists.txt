@@ -6,4 +6,3 @@ posecast_add_test(daemon_unit_test SOURCES tick_scheduler_test.cc outbox_test.cc
 posecast_add_test(daemon_integration_test SOURCES integration_test.cc
                   LIBS posecast_daemon posecast_client)
 add_dependencies(daemon_integration_test posecastd posecast)
-posecast_add_test(block_cache_test SOURCES block_cache_test.cc LIBS posecast_daemon)

@@ -1,6 +1,6 @@
 // BlockCache must be invisible on the wire: every block it hands out is byte for byte what
 // WriteCompactBlock writes for the same baselines, whatever the order of requests.
-#include "server/daemon/block_cache.h"
+#include "protocol/block_cache.h"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 
 #include "tests/protocol/synthetic_rig.h"
 
-namespace posecast::daemon {
+namespace posecast::protocol {
 namespace {
 
 using protocol::Baselines;
@@ -132,4 +132,4 @@ TEST(BlockCache, BlocksLargerThanAnEntryAreEncodedEveryTime) {
 }
 
 }  // namespace
-}  // namespace posecast::daemon
+}  // namespace posecast::protocol

@@ -99,10 +99,15 @@ async function loadRig(name) {
 
 async function start() {
   try {
-    const list = await request((id) => P.entityListRequest(id));
-    for (const e of list.entities) {
-      const rig = await loadRig(e.rig);
-      state.entities.set(e.id, makeEntity(e, rig));
+    // The entity list comes in pages (PROTOCOL.md §5.6): ask again after the last id.
+    for (let after = 0; ;) {
+      const list = await request((id) => P.entityListRequest(id, after));
+      for (const e of list.entities) {
+        const rig = await loadRig(e.rig);
+        state.entities.set(e.id, makeEntity(e, rig));
+      }
+      if (list.complete || list.entities.length === 0) break;
+      after = list.entities[list.entities.length - 1].id;
     }
     await request((id) => P.subscribe(id, encoding));
     if (token) startGamepad();

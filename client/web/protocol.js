@@ -1,4 +1,4 @@
-// Wire protocol version 1 (protocol/PROTOCOL.md): little-endian readers/writers and the messages
+// Wire protocol version 2 (protocol/PROTOCOL.md): little-endian readers/writers and the messages
 // the browser client uses. Over WebSocket each binary message is one protocol message: the type
 // byte then the payload (the TCP u32 length prefix is not sent).
 
@@ -77,9 +77,11 @@ export const Type = {
 };
 
 export function hello(role, token, name) {
-  return new Writer(Type.Hello).u16(1).u16(1).u8(role).string(token).string(name).done();
+  return new Writer(Type.Hello).u16(2).u16(2).u8(role).string(token).string(name).done();
 }
-export function entityListRequest(id) { return new Writer(Type.EntityListRequest).u32(id).done(); }
+export function entityListRequest(id, afterId = 0) {
+  return new Writer(Type.EntityListRequest).u32(id).u32(afterId).done();
+}
 export function rigInfoRequest(id, rig) { return new Writer(Type.RigInfoRequest).u32(id).string(rig).done(); }
 export function assetFetch(id, hash, offset, maxBytes) {
   return new Writer(Type.AssetFetch).u32(id).raw(hash).u32(offset).u32(maxBytes).done();
@@ -108,7 +110,8 @@ export function parse(bytes) {
   switch (type) {
     case Type.HelloAnswer:
       m.version = r.u16(); m.role = r.u8(); m.sessionId = r.u64(); m.tickRate = r.u16();
-      m.currentTick = r.u32(); m.maxMessageBytes = r.u32(); m.udpPort = r.u16(); r.bytes(16);
+      m.currentTick = r.u32(); m.maxMessageBytes = r.u32();
+      m.udpMode = r.u8(); m.udpHost = r.string(255); m.udpPort = r.u16(); r.bytes(16);
       break;
     case Type.Error:
       m.requestId = r.u32(); m.code = r.u16(); m.text = r.string(256);
@@ -126,6 +129,7 @@ export function parse(bytes) {
         for (let k = 0; k < 8; ++k) r.f32();
         m.entities.push(e);
       }
+      m.complete = r.u8() !== 0;  // false: ask again after the last id
       break;
     }
     case Type.RigInfo: m.rig = parseRigInfo(r); m.requestId = m.rig.requestId; break;
@@ -147,7 +151,7 @@ export function parse(bytes) {
 }
 
 function parseRigInfo(r) {
-  const rig = { requestId: r.u32(), name: r.string(64), hash: r.bytes(32).slice() };
+  const rig = { requestId: r.u32(), name: r.string(64), hash: r.bytes(32).slice(), sizeH: r.f32() };
   const n = r.u16();
   const morphs = r.u16();
   if (n < 1 || n > 1024 || morphs > 256) throw new WireError('out_of_range');

@@ -258,14 +258,14 @@ int Connect(const Options& o, std::string* error) {
 }
 
 // A UDP socket connected to the daemon's UDP port (the kernel then drops other sources).
-int OpenUdp(const Options& o, uint16_t port, std::string* error) {
+int OpenUdp(const std::string& host, uint16_t port, std::string* error) {
   addrinfo hints{};
   hints.ai_family = AF_UNSPEC;
   hints.ai_socktype = SOCK_DGRAM;
   addrinfo* res = nullptr;
   const std::string service = std::to_string(port);
-  if (const int rc = ::getaddrinfo(o.host.c_str(), service.c_str(), &hints, &res); rc != 0) {
-    *error = std::string("resolve ") + o.host + ": " + gai_strerror(rc);
+  if (const int rc = ::getaddrinfo(host.c_str(), service.c_str(), &hints, &res); rc != 0) {
+    *error = std::string("resolve ") + host + ": " + gai_strerror(rc);
     return -1;
   }
   int fd = -1;
@@ -309,11 +309,13 @@ void SendUdpAcks(Session& s, std::span<const proto::FrameAckEntry> acks) {
 
 // Bind (resent every 100 ms) until the bind_ack, then the address proof.
 bool BindUdp(const Options& o, Session& s, const proto::HelloAnswer& answer, std::string* error) {
-  if (answer.udp_port == 0) {
-    *error = "the daemon offers no UDP stream (HelloAnswer.udp_port = 0)";
+  if (answer.udp_mode == proto::UdpMode::kNone) {
+    *error = "the daemon offers no UDP stream (HelloAnswer.udp_mode = none)";
     return false;
   }
-  s.udp_fd = OpenUdp(o, answer.udp_port, error);
+  // Where the TCP connection went, unless the daemon advertises another endpoint.
+  const bool advertised = answer.udp_mode == proto::UdpMode::kAdvertised;
+  s.udp_fd = OpenUdp(advertised ? answer.udp_host : o.host, advertised ? answer.udp_port : o.port, error);
   if (s.udp_fd < 0) return false;
   s.session_id = answer.session_id;
   const int64_t deadline = NowNs() + 5'000'000'000;
@@ -365,11 +367,16 @@ bool SetUp(const Options& o, Session& s, std::vector<uint32_t>* all_ids, TickClo
   if (!SendMessage(s.fd, hello, error) || !Await(s, &answer, 30000, error)) return false;
   if (o.udp && !BindUdp(o, s, answer, error)) return false;
   if (all_ids->empty()) {
-    proto::EntityListRequest request;
-    request.request_id = 1;
-    proto::EntityList list;
-    if (!SendMessage(s.fd, request, error) || !Await(s, &list, 30000, error)) return false;
-    for (const proto::EntityEntry& e : list.entities) all_ids->push_back(e.entity_id);
+    for (uint32_t after = 0;;) {  // the list comes in pages
+      proto::EntityListRequest request;
+      request.request_id = 1;
+      request.after_id = after;
+      proto::EntityList list;
+      if (!SendMessage(s.fd, request, error) || !Await(s, &list, 30000, error)) return false;
+      for (const proto::EntityEntry& e : list.entities) all_ids->push_back(e.entity_id);
+      if (list.complete || list.entities.empty()) break;
+      after = list.entities.back().entity_id;
+    }
     std::sort(all_ids->begin(), all_ids->end());
     if (all_ids->empty()) {
       *error = "the daemon serves no entity";

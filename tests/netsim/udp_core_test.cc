@@ -10,7 +10,7 @@
 #include "protocol/datagram.h"
 #include "protocol/frame.h"
 #include "server/daemon/rig_asset.h"
-#include "server/daemon/udp_frames.h"
+#include "protocol/frame_sink.h"
 #include "server/daemon/udp_transport.h"
 
 namespace posecast::daemon {
@@ -61,7 +61,7 @@ std::vector<uint8_t> FrameAckDatagram(const protocol::UdpCookie& token, uint16_t
   return d;
 }
 
-// Publishes one slot holding `count` small frame datagrams (records as UdpFramePacker writes).
+// Publishes one slot holding `count` small frame datagrams (records as DatagramFrameSink writes).
 void PublishFrames(Outbox& outbox, uint32_t tick, int count) {
   Outbox::Slot* slot = outbox.Acquire(4096);
   size_t pos = 0;
@@ -303,91 +303,6 @@ TEST_F(CoreFixture, ReplayedAndSpoofedDatagramsChangeNothing) {
   // The later acks from the client still count (the window moved on correctly).
   Receive(client, FrameAckDatagram(token, 5, {{7, 104}}));
   EXPECT_EQ(outbox->DrainAcks(drained), 1u);
-}
-
-TEST_F(CoreFixture, TcpRecordsGoToTheSessionsTcpSideEvenBeforeTheAddressIsProven) {
-  std::vector<std::pair<uint64_t, std::vector<uint8_t>>> forwarded;
-  core.forward_tcp = [&](uint64_t id, std::span<const uint8_t> m) { forwarded.push_back({id, {m.begin(), m.end()}}); };
-  auto publish = [&] {
-    Outbox::Slot* slot = outbox->Acquire(4096);
-    const size_t len = protocol::kDatagramHeaderBytes + 5;  // one empty frame datagram
-    slot->data[0] = static_cast<uint8_t>(len);
-    slot->data[1] = 0;
-    protocol::FrameBuilder(std::span<uint8_t>(slot->data).subspan(2 + protocol::kDatagramHeaderBytes, 5), 9).Finish();
-    const size_t at = 2 + len;
-    for (size_t i = 0; i < 7; ++i) slot->data[at + 2 + i] = static_cast<uint8_t>(0xE0 + i);  // "message"
-    MarkUdpTcpRecord(slot->data, at, 7);
-    outbox->Publish(slot, at + 2 + 7);
-  };
-  publish();
-  core.Flush(now, sink);  // not proven: the frame is not sent, the TCP message is forwarded
-  EXPECT_TRUE(sink.sent.empty());
-  ASSERT_EQ(forwarded.size(), 1u);
-  EXPECT_EQ(forwarded[0].first, 1u);
-  EXPECT_EQ(forwarded[0].second, (std::vector<uint8_t>{0xE0, 0xE1, 0xE2, 0xE3, 0xE4, 0xE5, 0xE6}));
-  Prove(Ep("127.0.0.1", 4000));
-  sink.sent.clear();
-  publish();
-  core.Flush(now, sink);
-  EXPECT_EQ(sink.sent.size(), 1u);  // only the datagram goes out over UDP
-  EXPECT_EQ(forwarded.size(), 2u);
-}
-
-TEST(UdpFramePacker, SplitsOversizedBlocksIntoPiecesThatCoverEveryJointWithin1200Bytes) {
-  std::string error;
-  const auto rig = LoadRigAsset("default", "default", &error);
-  ASSERT_NE(rig, nullptr) << error;
-  const protocol::RigCodec& codec = rig->codec;
-  std::vector<glm::mat4> palette(static_cast<size_t>(codec.num_joints()), glm::mat4(1.0f));
-  std::vector<float> morphs(static_cast<size_t>(codec.num_morph_weights), 0.25f);
-  protocol::PoseInput in;
-  in.tick = 50;
-  in.palette = palette;
-  in.morph_weights = morphs;
-  std::vector<uint8_t> out(64 * 1024);
-  // A 600-byte datagram limit makes this 23-joint rig's raw pose (~1.2 kB) need pieces, as
-  // bigger rigs do at 1200.
-  constexpr size_t kLimit = 600;
-  UdpFramePacker packer(out, 50, kLimit);
-  for (uint32_t id = 1; id <= 5; ++id) ASSERT_TRUE(packer.AddRaw(codec, id, in));  // 5 raw poses
-  const size_t bytes = packer.Finish();
-  ASSERT_GT(bytes, 0u);
-  std::map<uint32_t, std::vector<int>> covered;
-  size_t offset = 0;
-  std::span<uint8_t> d;
-  int datagrams = 0;
-  while (NextUdpRecord(std::span<uint8_t>(out.data(), bytes), offset, d)) {
-    ++datagrams;
-    EXPECT_LE(d.size(), kLimit);
-    protocol::DatagramHeader h;
-    ASSERT_TRUE(protocol::SealDatagram(h, d));  // the network thread's part
-    std::span<const uint8_t> payload;
-    ASSERT_EQ(protocol::ReadDatagram(d, h, payload), protocol::WireError::kNone);
-    protocol::FrameView frame;
-    ASSERT_EQ(protocol::ReadFrame(payload, frame), protocol::WireError::kNone);
-    EXPECT_EQ(frame.tick, 50u);
-    protocol::ByteReader r(frame.blocks);
-    for (int k = 0; k < frame.block_count; ++k) {
-      protocol::BlockHeader b;
-      ASSERT_TRUE(protocol::ReadBlockHeader(r, b));
-      std::vector<int>& c = covered[b.entity_id];
-      c.resize(static_cast<size_t>(codec.num_joints()));
-      const int first = b.piece ? b.range.first : 0;
-      const int count = b.piece ? b.range.count : codec.num_joints();
-      for (int j = first; j < first + count; ++j) ++c[static_cast<size_t>(j)];
-      std::vector<glm::mat4> decoded(palette.size());
-      glm::mat4 model;
-      std::vector<float> w(morphs.size());
-      EXPECT_EQ(protocol::DecodeRawBlock(codec, b, decoded, model, w), protocol::WireError::kNone);
-    }
-  }
-  EXPECT_EQ(offset, bytes);
-  EXPECT_GE(packer.pieces(), 5 * 3);  // at least three pieces per pose
-  EXPECT_EQ(datagrams, packer.datagrams());
-  ASSERT_EQ(covered.size(), 5u);
-  for (const auto& [id, c] : covered) {
-    for (int n : c) EXPECT_EQ(n, 1) << "entity " << id;  // every joint exactly once
-  }
 }
 
 TEST(SequenceWindow, RefusesDuplicatesAndOldOnesAndOneForgedJump) {

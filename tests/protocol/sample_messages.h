@@ -46,8 +46,12 @@ inline std::vector<SampleMessage> AllSampleMessages() {
   placement.scale = 2.0f;
 
   out.push_back(Sample("hello", Hello{1, 3, Role::kController, "secret-token", "viewer-7"}));
-  out.push_back(Sample("hello_answer", HelloAnswer{1, Role::kController, 0x1122334455667788ull, 60,
-                                                   123456, 1 << 20, 7430, cookie}));
+  out.push_back(Sample("hello_answer", HelloAnswer{2, Role::kController, 0x1122334455667788ull, 60,
+                                                   123456, 1 << 20, UdpMode::kSameAsTcp, "", 0,
+                                                   cookie}));
+  out.push_back(Sample("hello_answer_advertised",
+                       HelloAnswer{2, Role::kViewer, 9, 60, 1, 65536, UdpMode::kAdvertised,
+                                   "udp.example.internal", 31000, cookie}));
   out.push_back(Sample("error", Error{9, ErrorCode::kUnknownEntity, "no entity 12"}));
   out.push_back(Sample("ok", Ok{10}));
   out.push_back(Sample("ping", Ping{3, 987654321ull}));
@@ -63,6 +67,7 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     info.request_id = 12;
     info.rig = "synthetic";
     info.content_hash = hash;
+    info.size_h = 1.75f;
     info.codec = MakeSyntheticRig().codec;
     for (int j = 0; j < info.codec.num_joints(); ++j) {
       info.joint_names.push_back("joint_" + std::to_string(j));
@@ -72,10 +77,13 @@ inline std::vector<SampleMessage> AllSampleMessages() {
   out.push_back(Sample("asset_fetch", AssetFetch{13, hash, 65536, 4096}));
   out.push_back(
       Sample("asset_chunk", AssetChunk{13, hash, 100, 90, {1, 2, 3, 4, 5, 6, 7, 8, 9, 10}}));
-  out.push_back(Sample("entity_list_request", EntityListRequest{14}));
+  out.push_back(Sample("entity_list_request", EntityListRequest{14, 0}));
+  out.push_back(Sample("entity_list_request_after", EntityListRequest{15, 4096}));
   out.push_back(Sample("entity_list", EntityList{14,
                                                  {{1, "demo", "default", "locomotion", placement},
-                                                  {2, "fox", "fox", "idle_only", Placement{}}}}));
+                                                  {2, "fox", "fox", "idle_only", Placement{}}},
+                                                 true}));
+  out.push_back(Sample("entity_list_page", EntityList{15, {{4097, "a", "default", "g", placement}}, false}));
   out.push_back(
       Sample("entity_create", EntityCreate{15, "npc", "default", "locomotion", placement}));
   out.push_back(Sample("entity_created", EntityCreated{15, 3}));

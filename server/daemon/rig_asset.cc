@@ -32,6 +32,102 @@ glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transf
   return world;
 }
 
+bool BuildSkinCodec(const anim::import::Asset& asset, const std::string& name, SkinCodec* out,
+                    std::string* error) {
+  if (asset.skins.empty()) {
+    *error = name + ": the asset has no skin (posecastd streams skinning palettes)";
+    return false;
+  }
+  const anim::import::Rig& skin = asset.skins.front();
+  if (skin.mesh < 0 || skin.mesh >= static_cast<int>(asset.meshes.size())) {
+    *error = name + ": the first skin has no skinned mesh";
+    return false;
+  }
+  const anim::Skeleton& skeleton = skin.skeleton;
+  const int joints = skeleton.num_joints();
+  if (joints == 0 || joints > protocol::kMaxJoints) {
+    *error = name + ": joint count " + std::to_string(joints) + " outside [1, 1024]";
+    return false;
+  }
+  for (int j = 0; j < joints; ++j) {
+    out->joint_names.push_back(skeleton.names[static_cast<size_t>(skeleton.joint_slots[static_cast<size_t>(j)])].substr(0, protocol::kMaxNameBytes));
+  }
+
+  // Rest pose: FK, palette and skinned positions give H and the rest mesh world matrix.
+  std::vector<glm::mat4> models(static_cast<size_t>(skeleton.num_slots()));
+  std::vector<glm::mat4> palette(static_cast<size_t>(joints));
+  anim::LocalToModelJob fk;
+  fk.skeleton = &skeleton;
+  fk.input = skeleton.rest_pose;
+  fk.output = models;
+  anim::PaletteJob pj;
+  pj.skeleton = &skeleton;
+  pj.models = models;
+  pj.palette = palette;
+  if (!fk.Run() || !pj.Run()) {
+    *error = name + ": rest pose does not evaluate";
+    return false;
+  }
+  const glm::mat4 mesh_world =
+      skeleton.mesh_slot >= 0 ? models[static_cast<size_t>(skeleton.mesh_slot)] : glm::mat4(1.0f);
+
+  std::vector<glm::vec3> positions;
+  std::vector<glm::u16vec4> vertex_joints;
+  std::vector<glm::vec4> vertex_weights;
+  glm::vec3 lo(INFINITY), hi(-INFINITY);
+  for (const anim::import::Primitive& prim : asset.meshes[static_cast<size_t>(skin.mesh)].primitives) {
+    if (prim.joints.empty()) continue;
+    for (size_t v = 0; v < prim.positions.size(); ++v) {
+      // Every influence of every JOINTS_n/WEIGHTS_n set moves the vertex, as renderers skin
+      // it: each set is an entry of its own for the lever arms (RigSource takes 4 per entry).
+      glm::vec4 skinned(0.0f);
+      for (size_t set = 0; set < prim.joints.size(); ++set) {
+        glm::u16vec4 ji(0);
+        glm::vec4 w(0.0f);
+        bool any = false;
+        for (int k = 0; k < 4; ++k) {
+          const uint32_t joint = prim.joints[set][v][static_cast<size_t>(k)];
+          const float weight = prim.weights[set][v][k];
+          if (joint >= static_cast<uint32_t>(joints) || !(weight > 0.0f)) continue;
+          ji[k] = static_cast<uint16_t>(joint);
+          w[k] = weight;
+          any = true;
+          skinned += weight * (palette[joint] * glm::vec4(prim.positions[v], 1.0f));
+        }
+        if (!any) continue;
+        positions.push_back(prim.positions[v]);
+        vertex_joints.push_back(ji);
+        vertex_weights.push_back(w);
+      }
+      const glm::vec3 world = glm::vec3(mesh_world * glm::vec4(glm::vec3(skinned), 1.0f));
+      lo = glm::min(lo, world);
+      hi = glm::max(hi, world);
+    }
+  }
+  if (positions.empty()) {
+    *error = name + ": the skinned mesh has no skinned vertices";
+    return false;
+  }
+  out->size_h = glm::length(hi - lo);
+  out->mesh_world = mesh_world;
+
+  protocol::RigSource rs;
+  rs.slot_parents = skeleton.parents;
+  rs.joint_slots = skeleton.joint_slots;
+  rs.inverse_binds = skeleton.inverse_binds;
+  rs.positions = positions;
+  rs.vertex_joints = vertex_joints;
+  rs.vertex_weights = vertex_weights;
+  rs.num_morph_weights = skeleton.num_morph_weights();
+  rs.tolerance = protocol::ToleranceForSize(out->size_h, mesh_world);
+  std::string codec_error;
+  if (protocol::BuildRigCodec(rs, out->codec, &codec_error) != protocol::WireError::kNone) {
+    *error = name + ": rig codec: " + codec_error;
+    return false;
+  }
+  return true;
+}
+
 std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std::string& source,
                                               std::string* error) {
   auto loaded = std::make_shared<LoadedRig>();
@@ -59,97 +155,12 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
     if (!anim::import::ImportFile(source, &asset, error)) return nullptr;
   }
   loaded->hash = default_rig::Sha256(loaded->bytes);
-  if (asset.skins.empty()) {
-    *error = name + ": the asset has no skin (posecastd streams skinning palettes)";
-    return nullptr;
-  }
+  SkinCodec built;
+  if (!BuildSkinCodec(asset, name, &built, error)) return nullptr;
+  loaded->codec = std::move(built.codec);
+  loaded->size_h = built.size_h;
+  loaded->joint_names = std::move(built.joint_names);
   anim::import::Rig& skin = asset.skins.front();
-  if (skin.mesh < 0 || skin.mesh >= static_cast<int>(asset.meshes.size())) {
-    *error = name + ": the first skin has no skinned mesh";
-    return nullptr;
-  }
-  const anim::Skeleton& skeleton = skin.skeleton;
-  const int joints = skeleton.num_joints();
-  if (joints == 0 || joints > protocol::kMaxJoints) {
-    *error = name + ": joint count " + std::to_string(joints) + " outside [1, 1024]";
-    return nullptr;
-  }
-  for (int j = 0; j < joints; ++j) {
-    loaded->joint_names.push_back(skeleton.names[static_cast<size_t>(skeleton.joint_slots[static_cast<size_t>(j)])].substr(0, protocol::kMaxNameBytes));
-  }
-
-  // Rest pose: FK, palette and skinned positions give H and the rest mesh world matrix.
-  std::vector<glm::mat4> models(static_cast<size_t>(skeleton.num_slots()));
-  std::vector<glm::mat4> palette(static_cast<size_t>(joints));
-  anim::LocalToModelJob fk;
-  fk.skeleton = &skeleton;
-  fk.input = skeleton.rest_pose;
-  fk.output = models;
-  anim::PaletteJob pj;
-  pj.skeleton = &skeleton;
-  pj.models = models;
-  pj.palette = palette;
-  if (!fk.Run() || !pj.Run()) {
-    *error = name + ": rest pose does not evaluate";
-    return nullptr;
-  }
-  const glm::mat4 mesh_world =
-      skeleton.mesh_slot >= 0 ? models[static_cast<size_t>(skeleton.mesh_slot)] : glm::mat4(1.0f);
-
-  std::vector<glm::vec3> positions;
-  std::vector<glm::u16vec4> vertex_joints;
-  std::vector<glm::vec4> vertex_weights;
-  glm::vec3 lo(INFINITY), hi(-INFINITY);
-  for (const anim::import::Primitive& prim : asset.meshes[static_cast<size_t>(skin.mesh)].primitives) {
-    if (prim.joints.empty()) continue;
-    for (size_t v = 0; v < prim.positions.size(); ++v) {
-      // Keep the four largest influences over every JOINTS_n/WEIGHTS_n set.
-      std::array<std::pair<float, uint32_t>, 4> best{};
-      for (size_t set = 0; set < prim.joints.size(); ++set) {
-        for (int k = 0; k < 4; ++k) {
-          std::pair<float, uint32_t> c{prim.weights[set][v][k], prim.joints[set][v][static_cast<size_t>(k)]};
-          for (auto& b : best) {
-            if (c.first > b.first) std::swap(c, b);
-          }
-        }
-      }
-      glm::u16vec4 ji(0);
-      glm::vec4 w(0.0f);
-      glm::vec4 skinned(0.0f);
-      for (int k = 0; k < 4; ++k) {
-        if (best[static_cast<size_t>(k)].second >= static_cast<uint32_t>(joints)) continue;
-        ji[k] = static_cast<uint16_t>(best[static_cast<size_t>(k)].second);
-        w[k] = best[static_cast<size_t>(k)].first;
-        skinned += w[k] * (palette[ji[k]] * glm::vec4(prim.positions[v], 1.0f));
-      }
-      positions.push_back(prim.positions[v]);
-      vertex_joints.push_back(ji);
-      vertex_weights.push_back(w);
-      const glm::vec3 world = glm::vec3(mesh_world * glm::vec4(glm::vec3(skinned), 1.0f));
-      lo = glm::min(lo, world);
-      hi = glm::max(hi, world);
-    }
-  }
-  if (positions.empty()) {
-    *error = name + ": the skinned mesh has no skinned vertices";
-    return nullptr;
-  }
-  loaded->size_h = glm::length(hi - lo);
-
-  protocol::RigSource rs;
-  rs.slot_parents = skeleton.parents;
-  rs.joint_slots = skeleton.joint_slots;
-  rs.inverse_binds = skeleton.inverse_binds;
-  rs.positions = positions;
-  rs.vertex_joints = vertex_joints;
-  rs.vertex_weights = vertex_weights;
-  rs.num_morph_weights = skeleton.num_morph_weights();
-  rs.tolerance = protocol::ToleranceForSize(loaded->size_h, mesh_world);
-  std::string codec_error;
-  if (protocol::BuildRigCodec(rs, loaded->codec, &codec_error) != protocol::WireError::kNone) {
-    *error = name + ": rig codec: " + codec_error;
-    return nullptr;
-  }
   auto rig = std::make_shared<graph::Rig>();
   rig->skeleton = std::move(skin.skeleton);
   rig->clips = std::move(skin.clips);

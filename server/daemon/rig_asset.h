@@ -10,6 +10,7 @@
 #include <glm/glm.hpp>
 
 #include "anim/graph/graph_def.h"
+#include "anim/import/gltf_import.h"
 #include "anim/transform.h"
 #include "protocol/messages.h"
 #include "protocol/rig_codec.h"
@@ -26,6 +27,18 @@ struct LoadedRig {
   std::vector<std::string> joint_names;  // palette order
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
 };
+
+// What the stream needs of an imported asset's first skin, built as every daemon builds it:
+// the codec (lever arms from every influence of every skinned vertex), H and the rest-pose
+// world(mesh) matrix. False with *error (naming `name`) when the asset has no usable skin.
+struct SkinCodec {
+  protocol::RigCodec codec;
+  float size_h = 0.0f;
+  glm::mat4 mesh_world{1.0f};
+  std::vector<std::string> joint_names;  // palette order
+};
+bool BuildSkinCodec(const anim::import::Asset& asset, const std::string& name, SkinCodec* out,
+                    std::string* error);
 
 // Loads "default" (the embedded character) or a glTF/GLB file. The first skin is used; a file
 // without a skinned mesh is refused. Returns null and sets *error (one line) on failure.

@@ -6,6 +6,6 @@ if(TARGET posecast_anim_import AND TARGET posecast_default_rig)
   posecast_defaults(protocol_codec_bench)
   target_compile_definitions(protocol_codec_bench PRIVATE
     POSECAST_SHARED_DIR="${POSECAST_SHARED_DIR}")
-  target_link_libraries(protocol_codec_bench PRIVATE posecast_protocol posecast_anim_import
-                        posecast_default_rig posecast::anim benchmark::benchmark)
+  target_link_libraries(protocol_codec_bench PRIVATE posecast_protocol posecast_rig_asset
+                        posecast::anim benchmark::benchmark)
 endif()

@@ -1,7 +1,7 @@
 // A real asset (imported with anim/import) prepared for codec tests and benchmarks: its palette
 // at any clip time through the runtime jobs (sample, FK, palette), its skinned vertices in world
-// space, H (world bbox diagonal of the rest-pose skinned vertices) and a RigCodec built from
-// the asset exactly as a daemon would (BuildRigCodec).
+// space (every influence, as renderers skin), and the codec, H and rest mesh matrix the daemon
+// serves it with (server/daemon/rig_asset.h BuildSkinCodec: the same code, not a copy).
 #pragma once
 
 #include <algorithm>
@@ -16,6 +16,7 @@
 #include "anim/palette_job.h"
 #include "anim/sampling_job.h"
 #include "protocol/rig_codec.h"
+#include "server/daemon/rig_asset.h"
 
 namespace posecast::protocol::testing {
 
@@ -98,54 +99,31 @@ class AssetRig {
     morphs_.resize(static_cast<size_t>(sk.num_morph_weights()));
     std::copy(sk.rest_morph_weights.begin(), sk.rest_morph_weights.end(), morphs_.begin());
     // Vertices: every primitive of the skinned mesh, every influence with weight > 0.
-    std::vector<glm::u16vec4> flat_joints;
-    std::vector<glm::vec4> flat_weights;
-    std::vector<glm::vec3> flat_positions;
     first_.assign(1, 0);
     if (rig_->mesh >= 0) {
       for (const auto& prim : asset_.meshes[rig_->mesh].primitives) {
         for (size_t v = 0; v < prim.positions.size(); ++v) {
+          if (prim.joints.empty()) continue;  // not skinned
           positions_.push_back(prim.positions[v]);
           for (size_t set = 0; set < prim.joints.size(); ++set) {
-            glm::u16vec4 j4(0);
             for (int k = 0; k < 4; ++k) {
-              j4[k] = static_cast<uint16_t>(prim.joints[set][v][k]);
               if (prim.weights[set][v][k] > 0.0f) {
-                joints_.push_back(j4[k]);
+                joints_.push_back(static_cast<uint16_t>(prim.joints[set][v][k]));
                 weights_.push_back(prim.weights[set][v][k]);
               }
             }
-            flat_positions.push_back(prim.positions[v]);
-            flat_joints.push_back(j4);
-            flat_weights.push_back(prim.weights[set][v]);
           }
           first_.push_back(joints_.size());
         }
       }
     }
-    std::vector<glm::mat4> palette;
+    daemon::SkinCodec built;
+    if (!daemon::BuildSkinCodec(asset_, "asset", &built, error)) return false;
+    codec_ = std::move(built.codec);
+    size_h_ = built.size_h;
+    mesh_world_ = built.mesh_world;
     locals_.assign(sk.rest_pose.begin(), sk.rest_pose.end());
-    mesh_world_ = glm::mat4(1.0f);
-    RestPalette(palette);
-    if (sk.mesh_slot >= 0) mesh_world_ = models_[sk.mesh_slot];
-    std::vector<glm::vec3> rest;
-    Skin(palette, rest);
-    glm::vec3 lo(1e30f), hi(-1e30f);
-    for (const glm::vec3& p : rest) {
-      lo = glm::min(lo, p);
-      hi = glm::max(hi, p);
-    }
-    size_h_ = rest.empty() ? 1.0f : glm::length(hi - lo);
-    RigSource src;
-    src.slot_parents = sk.parents;
-    src.joint_slots = sk.joint_slots;
-    src.inverse_binds = sk.inverse_binds;
-    src.positions = flat_positions;
-    src.vertex_joints = flat_joints;
-    src.vertex_weights = flat_weights;
-    src.num_morph_weights = sk.num_morph_weights();
-    src.tolerance = ToleranceForSize(size_h_, mesh_world_);
-    return BuildRigCodec(src, codec_, error) == WireError::kNone;
+    return true;
   }
 
   anim::import::Asset asset_;

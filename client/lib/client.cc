@@ -352,6 +352,13 @@ bool Client::Connect(std::string* error) {
   return true;
 }
 
+void Client::Disconnect() {
+  connection_.Close();
+  udp_.Close();
+  udp_state_ = UdpState::kOff;
+  ready_ = false;
+}
+
 void Client::MaybePing() {
   const int64_t now = clock_->NowNs();
   if (now < next_ping_ns_) return;

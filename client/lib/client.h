@@ -100,6 +100,8 @@ class Client {
   // Connects and negotiates: hello, time sync, entity list, rig info, subscription.
   bool Connect(std::string* error);
   bool connected() const { return connection_.connected() && ready_; }
+  // Closes the connection (and the UDP socket); no reconnect until the next Connect or Poll.
+  void Disconnect();
   // Processes messages for up to timeout_ms. When the connection is gone and reconnect is on,
   // tries to reconnect (re-listing entities and re-subscribing). False when disconnected.
   bool Poll(int timeout_ms);

@@ -392,8 +392,17 @@ std::string Server::MetricsText() {
     out << name << "{quantile=\"1\"} " << s.max_us * 1e-6 << "\n";
     out << name << "_count " << s.count << "\n";
   };
-  summary("posecast_tick_duration_seconds", "Tick work time (evaluate, encode, enqueue) over the recent window.", engine_->TickDurations());
+  summary("posecast_tick_duration_seconds", "Tick work time (commands, evaluate, quantise, encode, enqueue) over the recent window.", engine_->TickDurations());
   summary("posecast_tick_to_wire_seconds", "Tick start to the last byte of that tick's frame handed to a client's socket (TCP write done, UDP datagrams sent), over the recent window.", tick_to_wire_.Summarize());
+  const StageDurations stages = engine_->Stages();
+  out << "# HELP posecast_tick_stage_seconds Wall time of each pass of the tick over the recent window: evaluate (graphs, FK, pose history), quantise (acknowledgements, demand, stream quantisation), encode (frames into outboxes).\n"
+         "# TYPE posecast_tick_stage_seconds summary\n";
+  for (const auto& [name, st] : {std::pair<const char*, const SampleWindow::Summary&>{"evaluate", stages.evaluate},
+                                 {"quantise", stages.quantise}, {"encode", stages.encode}}) {
+    out << "posecast_tick_stage_seconds{stage=\"" << name << "\",quantile=\"0.5\"} " << st.p50_us * 1e-6 << "\n";
+    out << "posecast_tick_stage_seconds{stage=\"" << name << "\",quantile=\"0.99\"} " << st.p99_us * 1e-6 << "\n";
+    out << "posecast_tick_stage_seconds_count{stage=\"" << name << "\"} " << st.count << "\n";
+  }
   summary("posecast_tick_jitter_seconds", "Tick start lateness against its absolute deadline over the recent window.", engine_->TickJitter());
   metric("posecast_clients", "gauge", "Connected TCP sessions.", sessions_.size());
   metric("posecast_entities", "gauge", "Live entities.", c.entities.load());
@@ -401,6 +410,11 @@ std::string Server::MetricsText() {
   out << "# HELP posecast_bytes_sent_total Frame bytes queued per encoding.\n# TYPE posecast_bytes_sent_total counter\n"
       << "posecast_bytes_sent_total{encoding=\"raw\"} " << c.bytes_raw.load() << "\n"
       << "posecast_bytes_sent_total{encoding=\"compact\"} " << c.bytes_compact.load() << "\n";
+  out << "# HELP posecast_frame_bytes_total Frame bytes queued per transport (datagram headers included).\n"
+         "# TYPE posecast_frame_bytes_total counter\n"
+      << "posecast_frame_bytes_total{transport=\"tcp\"} " << c.bytes_tcp.load() << "\n"
+      << "posecast_frame_bytes_total{transport=\"udp\"} " << c.bytes_udp.load() << "\n";
+  metric("posecast_poses_quantised_total", "counter", "Poses quantised for the stream (only entities somebody streams compact).", c.quantised.load());
   metric("posecast_bytes_written_total", "counter", "Bytes written to TCP sockets.", counters_.bytes_written.load());
   metric("posecast_frames_sent_total", "counter", "Frames queued to subscribers.", c.frames_sent.load());
   metric("posecast_frames_dropped_total", "counter", "Queued frames overwritten because a client was slow.", c.frames_dropped.load());

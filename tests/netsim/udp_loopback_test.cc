@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
+#include <cstdlib>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -98,6 +100,88 @@ TEST(UdpLoopback, WatchDefaultsToUdpAndKeepsItsJsonShape) {
     }
     std::printf("[watch%s] %s\n", extra, out.c_str());
   }
+}
+
+// Relied on outside the project: through a lossy link, watch over UDP keeps these.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kMinTicksPerSecond = 30.0, kMaxLatencyP99Ms = 400.0;  // sanitizer build
+#else
+constexpr double kMinTicksPerSecond = 45.0, kMaxLatencyP99Ms = 200.0;
+#endif
+
+nlohmann::json Watch(const std::string& args) {
+  const std::string cmd = (testing::BinaryDir() / "server" / "posecast").string() + " watch " + args;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  EXPECT_NE(pipe, nullptr);
+  if (pipe == nullptr) return {};
+  std::string out;
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
+  EXPECT_EQ(::pclose(pipe), 0) << out;
+  std::printf("[watch %s] %s\n", args.c_str(), out.c_str());
+  return nlohmann::json::parse(out, nullptr, false);
+}
+
+TEST(UdpLoopback, WatchStreamsThroughAPortMapForwardingBothProtocolsOnOnePort) {
+  testing::DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "20s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  // 10% loss and 50 +- 30 ms one-way on UDP, TCP forwarded as is, both on one port (docker
+  // -p P:P/tcp -p P:P/udp): the client must send its datagrams to the port it reached over TCP.
+  netsim::LinkConfig up, down;
+  up.loss = down.loss = 0.10;
+  up.delay_ms = down.delay_ms = 50;
+  up.jitter_ms = down.jitter_ms = 30;
+  up.seed = 3;
+  down.seed = 4;
+  netsim::UdpProxy proxy(port, up, down, nullptr, /*forward_tcp=*/true);
+  std::string error;
+  ASSERT_TRUE(proxy.Start(&error)) << error;
+  const nlohmann::json j =
+      Watch("127.0.0.1:" + std::to_string(proxy.front_port()) + " --transport udp --seconds 6 --json");
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["transport"], "udp");
+  ASSERT_EQ(j["entities"].size(), 1u);
+  const auto& e = j["entities"][0];
+  EXPECT_GE(e["frames_per_s"].get<double>(), kMinTicksPerSecond);
+  EXPECT_LE(e["latency_ms"]["p99"].get<double>(), kMaxLatencyP99Ms);
+  EXPECT_GT(proxy.up_stats().delivered, 0u);    // the acks went through the proxy
+  EXPECT_GT(proxy.down_stats().delivered, 0u);  // and so did the frames
+  EXPECT_GT(proxy.down_stats().lost, 0u);
+}
+
+TEST(UdpLoopback, AnAdvertisedEndpointTakesTheDatagramsWhileTcpGoesDirect) {
+  netsim::UdpProxy proxy(0, {}, {});
+  std::string error;
+  ASSERT_TRUE(proxy.Start(&error)) << error;
+  std::string pattern = (std::filesystem::temp_directory_path() / "posecast_advertise_XXXXXX").string();
+  ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
+  const std::filesystem::path dir = pattern;
+  const std::filesystem::path config = dir / "daemon.toml";
+  {
+    std::FILE* f = std::fopen(config.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fprintf(f, "advertise_udp = \"127.0.0.1:%u\"\n", proxy.front_port());
+    std::fclose(f);
+  }
+  testing::DaemonProcess d({"--listen", "127.0.0.1:0", "--config", config.string(), "--for", "20s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  ASSERT_TRUE(proxy.Retarget(port, &error)) << error;
+  client::ClientOptions options;
+  options.port = port;
+  options.transport = protocol::Transport::kUdp;
+  options.udp_fallback_to_tcp = false;
+  options.bind_timeout_ms = 3000;
+  client::Client c(options);
+  ASSERT_TRUE(c.Connect(&error)) << error << "\n" << d.Log();
+  ASSERT_EQ(c.transport(), protocol::Transport::kUdp);
+  PollFor(c, 1.5);
+  EXPECT_GT(c.frames_decoded(), 40u);
+  EXPECT_GT(proxy.up_stats().delivered, 0u);  // binds and acks went to the advertised endpoint
+  EXPECT_GT(proxy.down_stats().delivered, 40u);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
+#include "protocol/stream_receiver.h"
 #include "server/daemon/engine.h"
 #include "server/daemon/state_store.h"
 #include "tests/support/alloc_counter.h"
@@ -45,44 +46,37 @@ struct Fixture {
   }
 };
 
-// Decodes every block of a framed PaletteFrame message with the rig's codec.
+// Decodes a framed PaletteFrame message of one block with the stream's receiver (the client
+// library's decoder) and keeps the palette it shows.
 struct Decoder {
-  const protocol::RigCodec* codec;
-  protocol::PoseHistory history;
-  protocol::QuantizedPose staging;
-  std::vector<glm::mat4> palette, scratch;
-  glm::mat4 model{1.0f};
-  std::vector<float> morphs;
-  explicit Decoder(const protocol::RigCodec& c)
-      : codec(&c), history(c, 64), palette(static_cast<size_t>(c.num_joints())),
-        scratch(palette.size()), morphs(static_cast<size_t>(c.num_morph_weights)) {
-    staging.Resize(c);
+  protocol::StreamReceiver receiver;
+  std::vector<glm::mat4> palette;
+  explicit Decoder(const protocol::RigCodec& c) : palette(static_cast<size_t>(c.num_joints())) {
+    receiver.Add(1, c);  // the engine fixtures stream entity id 1 (or 2, added on demand)
+    codec = &c;
   }
+  const protocol::RigCodec* codec;
   // Returns the decoded tick, or -1.
   int64_t Decode(std::span<const uint8_t> message) {
     protocol::MessageView view;
-    protocol::FrameView frame;
     if (protocol::ReadMessage(message, view) != protocol::WireError::kNone ||
-        view.type != protocol::MessageType::kPaletteFrame ||
-        protocol::ReadFrame(view.payload, frame) != protocol::WireError::kNone || frame.block_count != 1) {
+        view.type != protocol::MessageType::kPaletteFrame) {
       return -1;
     }
+    protocol::FrameView frame;
+    if (protocol::ReadFrame(view.payload, frame) != protocol::WireError::kNone || frame.block_count != 1) return -1;
     protocol::ByteReader reader(frame.blocks);
     protocol::BlockHeader h;
     if (!protocol::ReadBlockHeader(reader, h)) return -1;
-    if (h.encoding == protocol::Encoding::kRaw) {
-      return protocol::DecodeRawBlock(*codec, h, palette, model, morphs) == protocol::WireError::kNone
-                 ? frame.tick : -1;
-    }
-    protocol::Baselines base;
-    if (h.baseline_count >= 1) base.a = history.Find(frame.tick - h.age_a);
-    if (h.baseline_count >= 2) base.b = history.Find(frame.tick - h.age_a - h.gap_b);
-    const protocol::WireError e = protocol::DecodeCompactBlock(*codec, h, frame.tick, base, staging);
-    EXPECT_EQ(e, protocol::WireError::kNone) << protocol::ToString(e);
-    if (e != protocol::WireError::kNone) return -1;
-    *history.Insert(frame.tick) = staging;
-    protocol::ReconstructPalette(*codec, staging, palette, scratch);
-    return frame.tick;
+    if (receiver.Find(h.entity_id) == nullptr) receiver.Add(h.entity_id, *codec);
+    int64_t tick = -1;
+    protocol::StreamReceiver::FrameStats stats;
+    receiver.AcceptFrame(view.payload, message.size(), [&](const protocol::ReceivedPose& pose) {
+      std::copy(pose.palette.begin(), pose.palette.end(), palette.begin());
+      tick = pose.tick;
+    }, &stats);
+    EXPECT_EQ(stats.rejected, 0) << protocol::ToString(stats.last_error);
+    return tick;
   }
 };
 
@@ -202,15 +196,16 @@ TEST(Engine, SlowSubscriberLosesOldFramesOnly) {
   auto fast = std::make_shared<Outbox>(3, 64);
   f.Subscribe(1, slow, protocol::Encoding::kRaw);
   f.Subscribe(2, fast, protocol::Encoding::kRaw);
-  Decoder decoder(f.engine->catalog()->entities.front().rig_asset->codec);
+  const protocol::RigCodec& codec = f.engine->catalog()->entities.front().rig_asset->codec;
+  Decoder fast_client(codec), slow_client(codec);
   for (int t = 0; t < 20; ++t) {
     f.engine->RunTick(t, 1);
-    EXPECT_EQ(decoder.Decode(TakeFrame(*fast)), t);
+    EXPECT_EQ(fast_client.Decode(TakeFrame(*fast)), t);
   }
   // The slow one kept the three newest frames, oldest first.
-  EXPECT_EQ(decoder.Decode(TakeFrame(*slow)), 17);
-  EXPECT_EQ(decoder.Decode(TakeFrame(*slow)), 18);
-  EXPECT_EQ(decoder.Decode(TakeFrame(*slow)), 19);
+  EXPECT_EQ(slow_client.Decode(TakeFrame(*slow)), 17);
+  EXPECT_EQ(slow_client.Decode(TakeFrame(*slow)), 18);
+  EXPECT_EQ(slow_client.Decode(TakeFrame(*slow)), 19);
   EXPECT_EQ(slow->dropped(), 17u);
   EXPECT_EQ(fast->dropped(), 0u);
 }
@@ -625,6 +620,179 @@ TEST(Engine, IkTargetChangesThePoseAndClearingRestoresIt) {
     g.engine->RunTick(t, 1);
   }
   EXPECT_EQ(f.engine->instance(f.demo)->PoseHash(), g.engine->instance(g.demo)->PoseHash());
+}
+
+}  // namespace
+}  // namespace posecast::daemon
+
+namespace posecast::daemon {
+namespace {
+
+EntityConfig Named(const std::string& name) {
+  EntityConfig e;
+  e.id = name;
+  return e;
+}
+
+// The ids of the entities a slot's PaletteFrame messages carry, in order.
+std::vector<uint32_t> BlockIds(Outbox& outbox) {
+  std::vector<uint32_t> ids;
+  const std::vector<uint8_t> frame = TakeFrame(outbox);
+  protocol::MessageView view;
+  protocol::FrameView body;
+  if (frame.empty() || protocol::ReadMessage(frame, view) != protocol::WireError::kNone ||
+      protocol::ReadFrame(view.payload, body) != protocol::WireError::kNone) {
+    return ids;
+  }
+  protocol::ByteReader r(body.blocks);
+  for (int k = 0; k < body.block_count; ++k) {
+    protocol::BlockHeader h;
+    if (!protocol::ReadBlockHeader(r, h)) break;
+    ids.push_back(h.entity_id);
+  }
+  return ids;
+}
+
+TEST(Engine, OnlyEntitiesSomebodyStreamsCompactAreQuantisedAndOnlyOnTicksTheyAreSent) {
+  Fixture f;
+  std::string error;
+  const uint32_t other = f.engine->CreateEntity(Named("other"), 0, &error);
+  ASSERT_NE(other, 0u) << error;
+  for (int t = 0; t < 10; ++t) f.engine->RunTick(t, 1);
+  EXPECT_EQ(f.engine->counters().quantised.load(), 0u);  // nobody subscribed: nothing quantised
+  auto outbox = std::make_shared<Outbox>(4, 64);
+  Command c;
+  c.kind = Command::Kind::kSubscribe;
+  c.session_id = 1;
+  c.outbox = outbox;
+  c.entity_ids = {other};
+  c.rate_divisor = 2;
+  f.engine->Push(std::move(c));
+  for (int t = 10; t < 30; ++t) {
+    f.engine->RunTick(t, 1);
+    if (Outbox::Slot* s = outbox->TakeOldest()) outbox->Release(s);
+  }
+  // One entity, every second tick.
+  EXPECT_EQ(f.engine->counters().quantised.load(), 10u);
+  // A raw stream needs no quantisation at all.
+  Command raw;
+  raw.kind = Command::Kind::kSubscribe;
+  raw.session_id = 1;
+  raw.outbox = outbox;
+  raw.encoding = protocol::Encoding::kRaw;
+  raw.entity_ids = {other};
+  f.engine->Push(std::move(raw));
+  for (int t = 30; t < 40; ++t) {
+    f.engine->RunTick(t, 1);
+    if (Outbox::Slot* s = outbox->TakeOldest()) outbox->Release(s);
+  }
+  EXPECT_EQ(f.engine->counters().quantised.load(), 10u);
+}
+
+TEST(Engine, SubscribeAddsUnsubscribeRemovesAndAnEmptyUnsubscribeEndsTheStream) {
+  Fixture f;
+  std::string error;
+  const uint32_t b = f.engine->CreateEntity(Named("b"), 0, &error);
+  const uint32_t c3 = f.engine->CreateEntity(Named("c"), 0, &error);
+  ASSERT_NE(c3, 0u) << error;
+  auto outbox = std::make_shared<Outbox>(4, 64);
+  auto push = [&](Command::Kind kind, std::vector<uint32_t> ids) {
+    Command c;
+    c.kind = kind;
+    c.session_id = 1;
+    c.outbox = outbox;
+    c.entity_ids = std::move(ids);
+    f.engine->Push(std::move(c));
+  };
+  push(Command::Kind::kSubscribe, {f.demo});
+  f.engine->RunTick(0, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{f.demo}));
+  push(Command::Kind::kSubscribe, {c3});
+  f.engine->RunTick(1, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{f.demo, c3}));  // added, in id order
+  push(Command::Kind::kUnsubscribe, {f.demo});
+  f.engine->RunTick(2, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{c3}));
+  push(Command::Kind::kSubscribe, {});  // every entity
+  f.engine->RunTick(3, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{f.demo, b, c3}));
+  push(Command::Kind::kUnsubscribe, {b});  // every entity but b, created ones included later
+  f.engine->RunTick(4, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{f.demo, c3}));
+  push(Command::Kind::kUnsubscribe, {});
+  f.engine->RunTick(5, 1);
+  EXPECT_EQ(outbox->TakeOldest(), nullptr);  // the stream ended
+  EXPECT_EQ(f.engine->counters().subscriptions.load(), 0);
+}
+
+TEST(Engine, AUdpStreamSendsItsEventsOverTcpAndItsFramesAsDatagrams) {
+  Fixture f;
+  auto udp = std::make_shared<Outbox>(4, 64);
+  auto tcp = std::make_shared<Outbox>(4, 64);
+  Command c;
+  c.kind = Command::Kind::kSubscribe;
+  c.session_id = 1;
+  c.outbox = udp;
+  c.events_outbox = tcp;
+  c.transport = protocol::Transport::kUdp;
+  f.engine->Push(std::move(c));
+  const int wave = f.engine->catalog()->entities.front().def->FindParam("wave");
+  ASSERT_GE(wave, 0);
+  Command fire;
+  fire.kind = Command::Kind::kFire;
+  fire.entity_id = f.demo;
+  fire.param = wave;
+  f.engine->Push(fire);
+  std::vector<protocol::Event> events;
+  int datagrams = 0;
+  for (int t = 0; t < 120; ++t) {
+    f.engine->RunTick(t, 1);
+    while (Outbox::Slot* s = udp->TakeOldest()) {
+      size_t offset = 0;
+      std::span<uint8_t> d;
+      while (protocol::NextDatagramRecord(std::span<uint8_t>(s->data.data(), s->size), offset, d)) {
+        ++datagrams;
+        EXPECT_LE(d.size(), protocol::kMaxDatagramBytes);
+      }
+      EXPECT_EQ(offset, s->size) << "a UDP slot holds datagram records only";
+      udp->Release(s);
+    }
+    while (tcp->HasQueued()) TakeFrame(*tcp, &events);  // Events messages only
+  }
+  EXPECT_EQ(datagrams, 120);
+  ASSERT_FALSE(events.empty());
+  for (const protocol::Event& e : events) EXPECT_EQ(e.entity_id, f.demo);
+}
+
+TEST(Engine, SixteenThousandLiveEntitiesFitAndStream) {
+  ManualClock clock{1'000'000'000};
+  EngineOptions options;
+  options.workers = 1;
+  options.limits.max_entities = 16384;
+  options.limits.history_ticks = 2;  // the window is not what this test is about
+  Engine engine(clock, options, nullptr);
+  std::string error;
+  ASSERT_TRUE(engine.AddRig({"default", "default"}, &error)) << error;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(engine.AddGraph({"default", "default", "default"}, &problems));
+  for (int i = 0; i < 16384; ++i) {
+    std::string name = std::to_string(i);  // (not "e" + ...: GCC 12's -Wrestrict false positive)
+    name.insert(0, 1, 'e');
+    ASSERT_NE(engine.CreateEntity(Named(name), 0, &error), 0u) << i << ": " << error;
+  }
+  EXPECT_EQ(engine.CreateEntity(Named("one more"), 0, &error), 0u);
+  EXPECT_NE(error.find("entity limit"), std::string::npos) << error;
+  EXPECT_EQ(engine.catalog()->entities.size(), 16384u);
+  auto outbox = std::make_shared<Outbox>(4, 64);
+  Command c;
+  c.kind = Command::Kind::kSubscribe;
+  c.session_id = 1;
+  c.outbox = outbox;
+  c.entity_ids = {1, 8192, 16384};
+  engine.Push(std::move(c));
+  engine.RunTick(0, 1);
+  EXPECT_EQ(BlockIds(*outbox), (std::vector<uint32_t>{1, 8192, 16384}));
+  EXPECT_EQ(engine.counters().entities.load(), 16384);
 }
 
 }  // namespace

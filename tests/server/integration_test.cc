@@ -763,5 +763,96 @@ TEST(DaemonIntegration, CreatedEntitiesAndGraphStateSurviveARestart) {
   EXPECT_TRUE(third.HasLine("graph_state=fresh")) << third.Log();
 }
 
+TEST(DaemonIntegration, EntityListsPageSubscribesRefuseUnknownIdsAndClosingIsNotAnError) {
+  // More entities than one EntityList holds (4096): the list comes in pages, in id order.
+  const auto dir = TempDir("paging");
+  const auto config = dir / "many.toml";
+  {
+    std::ofstream out(config);
+    out << "[limits]\nmax_entities = 5000\nhistory_ticks = 2\n";
+    for (int i = 0; i < 4200; ++i) out << "[[entities]]\nid = \"e" << i << "\"\n";
+  }
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--config", config.string(), "--for", "60s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  ASSERT_NE(d.WaitFor("info config", 60000), "") << d.Log();  // every entity created
+  RawPeer peer(port, protocol::Role::kViewer, "");
+  ASSERT_TRUE(peer.ok()) << d.Log();
+  std::string error;
+  std::vector<uint32_t> ids;
+  bool complete = false;
+  int pages = 0;
+  while (!complete && pages < 10) {
+    protocol::EntityListRequest list;
+    list.after_id = ids.empty() ? 0 : ids.back();
+    ASSERT_EQ(peer.Request(list, &error), protocol::MessageType::kEntityList) << error;
+    protocol::EntityList l;
+    protocol::MessageView view{protocol::MessageType::kEntityList, peer.last_answer_};
+    ASSERT_EQ(protocol::DecodeMessage(view, l), protocol::WireError::kNone);
+    for (const auto& e : l.entities) ids.push_back(e.entity_id);
+    complete = l.complete;
+    ++pages;
+  }
+  EXPECT_EQ(pages, 2);
+  EXPECT_EQ(ids.size(), 4200u);
+  EXPECT_TRUE(std::is_sorted(ids.begin(), ids.end()));
+  EXPECT_EQ(std::adjacent_find(ids.begin(), ids.end()), ids.end());
+  // The client library pages too.
+  client::ClientOptions o = Options(port, protocol::Encoding::kCompact);
+  o.subscribe = false;
+  client::Client c(o);
+  ASSERT_TRUE(c.Connect(&error)) << error;
+  EXPECT_EQ(c.entities().size(), 4200u);
+
+  // A Subscribe naming an id that is no entity is refused whole: nothing streams.
+  protocol::Subscribe sub;
+  sub.entity_ids = {ids.front(), 999999};
+  ASSERT_EQ(peer.Request(sub, &error), protocol::MessageType::kError);
+  EXPECT_NE(error.find("unknown_entity"), std::string::npos) << error;
+  peer.Pump(300);
+  EXPECT_TRUE(peer.frame_entities.empty());
+  sub.entity_ids = {ids.front()};
+  ASSERT_EQ(peer.Request(sub, &error), protocol::MessageType::kOk) << error;
+  protocol::Unsubscribe unsub;
+  unsub.entity_ids = {999999};  // not streamed: nothing to remove, still Ok
+  EXPECT_EQ(peer.Request(unsub, &error), protocol::MessageType::kOk) << error;
+  peer.Pump(300);
+  EXPECT_TRUE(FramesHold(peer, 0, ids.front()));
+
+  // A client that hangs up normally is logged as such, not as a read error.
+  c.Disconnect();
+  EXPECT_EQ(d.WaitFor("reason=peer"), "_closed") << d.Log();
+  EXPECT_FALSE(d.HasLine("reason=read_error")) << d.Log();
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DaemonIntegration, MetricsCountBytesPerTransportAndTimeEachStage) {
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--metrics", "127.0.0.1:0", "--for", "20s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  const std::string metrics_at = d.WaitFor("metrics on http://127.0.0.1:");
+  ASSERT_FALSE(metrics_at.empty()) << d.Log();
+  const uint16_t metrics_port = static_cast<uint16_t>(std::stoi(metrics_at));
+  client::ClientOptions o = Options(port, protocol::Encoding::kCompact);
+  o.transport = protocol::Transport::kUdp;
+  client::Client c(o);
+  std::string error;
+  ASSERT_TRUE(c.Connect(&error)) << error;
+  PollUntil({&c}, 10000, [&] { return c.frames_decoded() > 30; });
+  const std::string text = HttpGet(metrics_port, "/metrics");
+  for (const char* line : {"posecast_frame_bytes_total{transport=\"udp\"} ",
+                           "posecast_tick_stage_seconds{stage=\"evaluate\",quantile=\"0.5\"} ",
+                           "posecast_tick_stage_seconds{stage=\"quantise\",quantile=\"0.5\"} ",
+                           "posecast_tick_stage_seconds{stage=\"encode\",quantile=\"0.99\"} "}) {
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+  }
+  const size_t at = text.find("posecast_frame_bytes_total{transport=\"udp\"} ");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_GT(std::stod(text.substr(at + 44)), 0.0);
+  EXPECT_GT(MetricValue(text, "posecast_poses_quantised_total"), 30.0);
+  EXPECT_GE(MetricValue(text, "posecast_decode_errors_total"), 0.0);
+  EXPECT_GE(MetricValue(text, "posecast_frames_dropped_total"), 0.0);
+}
+
 }  // namespace
 }  // namespace posecast

@@ -2,7 +2,6 @@
 
 #include "anim/default_rig/glb_writer.h"
 #include "anim/default_rig/raw_character.h"
-#include "anim/default_rig/sha256.h"
 
 namespace posecast::default_rig {
 
@@ -19,11 +18,6 @@ const RawCharacter& DefaultRawCharacter() {
 const std::vector<uint8_t>& DefaultCharacterGlb() {
   static const std::vector<uint8_t> glb = WriteGlb(DefaultRawCharacter());
   return glb;
-}
-
-const std::string& DefaultCharacterSha256() {
-  static const std::string hex = Sha256Hex(DefaultCharacterGlb());
-  return hex;
 }
 
 }  // namespace posecast::default_rig

@@ -5,5 +5,4 @@ file(GLOB POSECAST_CLIENT_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}
 add_library(posecast_client STATIC ${POSECAST_CLIENT_SOURCES})
 add_library(posecast::client ALIAS posecast_client)
 posecast_defaults(posecast_client)
-# posecast_default_rig only for its SHA-256 (verifying cached assets).
-target_link_libraries(posecast_client PUBLIC posecast_protocol glm::glm PRIVATE posecast_default_rig)
+target_link_libraries(posecast_client PUBLIC posecast_protocol glm::glm)

@@ -8,7 +8,7 @@
 
 #include <poll.h>
 
-#include "anim/default_rig/sha256.h"
+#include "protocol/crypto.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 
@@ -762,7 +762,7 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     std::ifstream in(*options_.asset_cache_dir / name, std::ios::binary);
     if (in) {
       std::vector<uint8_t> cached((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      if (default_rig::Sha256(cached) == hash) {
+      if (protocol::Sha256(cached) == hash) {
         assets_[hash] = cached;
         *bytes = std::move(cached);
         return true;
@@ -786,7 +786,7 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     total = chunk.total_bytes;
     out.insert(out.end(), chunk.data.begin(), chunk.data.end());
   } while (out.size() < total);
-  if (default_rig::Sha256(out) != hash) {
+  if (protocol::Sha256(out) != hash) {
     *error = "asset bytes do not match their content hash";
     return false;
   }

@@ -10,6 +10,7 @@
 #include "anim/default_rig/default_character.h"
 #include "anim/local_to_model_job.h"
 #include "anim/sampling_job.h"
+#include "protocol/crypto.h"
 #include "server/commands/commands.h"
 #include "server/commands/load_asset.h"
 
@@ -72,7 +73,7 @@ int RunDemo(Args args) {
 
   std::printf("posecast demo: the embedded default character (%zu bytes, sha256 %s)\n",
               default_rig::DefaultCharacterGlb().size(),
-              default_rig::DefaultCharacterSha256().c_str());
+              protocol::HexString(protocol::Sha256(default_rig::DefaultCharacterGlb())).c_str());
   std::printf("\nskeleton: %d joints (metres, Y up, facing +Z)\n ", s.num_joints());
   for (int16_t slot : s.joint_slots) std::printf(" %s", s.names[static_cast<size_t>(slot)].c_str());
   std::printf("\nmesh: %zu vertices, %zu triangles, %zu morph target(s), %zu influence set(s)\n",

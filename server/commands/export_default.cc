@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "anim/default_rig/default_character.h"
+#include "protocol/crypto.h"
 #include "server/commands/commands.h"
 
 namespace posecast::cli {
@@ -46,9 +47,9 @@ int RunExportDefault(Args args) {
   }
   const std::string path(args[0]);
   if (!WriteDefaultCharacter(path)) return 1;
-  std::fprintf(stderr, "wrote %s (%zu bytes, sha256 %s)\n", path.c_str(),
-               default_rig::DefaultCharacterGlb().size(),
-               default_rig::DefaultCharacterSha256().c_str());
+  const std::vector<uint8_t>& glb = default_rig::DefaultCharacterGlb();
+  std::fprintf(stderr, "wrote %s (%zu bytes, sha256 %s)\n", path.c_str(), glb.size(),
+               protocol::HexString(protocol::Sha256(glb)).c_str());
   return 0;
 }
 

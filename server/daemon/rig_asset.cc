@@ -6,22 +6,12 @@
 #include <sstream>
 
 #include "anim/default_rig/default_character.h"
-#include "anim/default_rig/sha256.h"
 #include "anim/import/gltf_import.h"
 #include "anim/local_to_model_job.h"
 #include "anim/palette_job.h"
+#include "protocol/crypto.h"
 
 namespace posecast::daemon {
-
-std::string HashHex(const protocol::ContentHash& hash) {
-  static const char* kDigits = "0123456789abcdef";
-  std::string out;
-  for (uint8_t b : hash) {
-    out.push_back(kDigits[b >> 4]);
-    out.push_back(kDigits[b & 15]);
-  }
-  return out;
-}
 
 glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local) {
   glm::mat4 world(1.0f);
@@ -58,7 +48,7 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
     // A .gltf may reference external buffers: import from the file so they resolve.
     if (!anim::import::ImportFile(source, &asset, error)) return nullptr;
   }
-  loaded->hash = default_rig::Sha256(loaded->bytes);
+  loaded->hash = protocol::Sha256(loaded->bytes);
   if (asset.skins.empty()) {
     *error = name + ": the asset has no skin (posecastd streams skinning palettes)";
     return nullptr;

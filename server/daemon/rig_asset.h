@@ -35,6 +35,4 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
 // world(meshNode) from a local pose (one Transform per slot); identity without a mesh slot.
 glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local);
 
-std::string HashHex(const protocol::ContentHash& hash);
-
 }  // namespace posecast::daemon

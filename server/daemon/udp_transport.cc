@@ -9,7 +9,7 @@
 #include <random>
 #include <sstream>
 
-#include "anim/default_rig/sha256.h"
+#include "protocol/crypto.h"
 #include "server/daemon/udp_frames.h"
 
 namespace posecast::daemon {
@@ -21,23 +21,6 @@ using protocol::WireError;
 namespace {
 
 constexpr uint8_t kCookieLabel = 'C', kTokenLabel = 'A';
-
-// HMAC-SHA256 (RFC 2104) of a short message (≤ 64 bytes) with a 32-byte key.
-std::array<uint8_t, 32> Hmac(const std::array<uint8_t, 32>& key, std::span<const uint8_t> message) {
-  std::array<uint8_t, 128> inner{};
-  std::array<uint8_t, 96> outer{};
-  for (size_t i = 0; i < 64; ++i) {
-    const uint8_t k = i < key.size() ? key[i] : 0;
-    inner[i] = k ^ 0x36;
-    outer[i] = k ^ 0x5c;
-  }
-  const size_t n = std::min<size_t>(message.size(), 64);
-  std::memcpy(inner.data() + 64, message.data(), n);
-  const std::array<uint8_t, 32> inner_hash =
-      default_rig::Sha256(std::span<const uint8_t>(inner.data(), 64 + n));
-  std::memcpy(outer.data() + 64, inner_hash.data(), 32);
-  return default_rig::Sha256(outer);
-}
 
 void PutU64(uint8_t* out, uint64_t v) {
   for (int i = 0; i < 8; ++i) out[i] = static_cast<uint8_t>(v >> (8 * i));
@@ -64,7 +47,7 @@ UdpCookie UdpKeys::IssueCookie(uint64_t session_id, uint32_t expiry_s) const {
   message[0] = kCookieLabel;
   PutU64(message + 1, session_id);
   for (int i = 0; i < 4; ++i) message[9 + i] = static_cast<uint8_t>(expiry_s >> (8 * i));
-  const std::array<uint8_t, 32> mac = Hmac(secret_, message);
+  const std::array<uint8_t, 32> mac = protocol::HmacSha256(secret_, message);
   UdpCookie cookie{};
   std::memcpy(cookie.data(), message + 9, 4);
   std::memcpy(cookie.data() + 4, mac.data(), 12);
@@ -94,7 +77,7 @@ UdpCookie UdpKeys::AddressToken(uint64_t session_id, const UdpEndpoint& address)
   }
   message[25] = static_cast<uint8_t>(address.port() & 0xFF);
   message[26] = static_cast<uint8_t>(address.port() >> 8);
-  const std::array<uint8_t, 32> mac = Hmac(secret_, message);
+  const std::array<uint8_t, 32> mac = protocol::HmacSha256(secret_, message);
   UdpCookie token{};
   std::memcpy(token.data(), mac.data(), token.size());
   return token;

@@ -10,8 +10,8 @@
 
 #include "anim/default_rig/glb_writer.h"
 #include "anim/default_rig/raw_character.h"
-#include "anim/default_rig/sha256.h"
 #include "default_rig_test_util.h"
+#include "protocol/crypto.h"
 #include "test_support.h"
 
 namespace posecast::testing {
@@ -46,19 +46,12 @@ TEST(DefaultRigExport, GenerationIsDeterministicInProcess) {
   EXPECT_TRUE(first == second);
   EXPECT_TRUE(first == default_rig::DefaultCharacterGlb());
   EXPECT_EQ(first.size() % 4, 0u);
-  EXPECT_EQ(default_rig::DefaultCharacterSha256(), default_rig::Sha256Hex(first));
 }
 
-TEST(DefaultRigExport, Sha256MatchesKnownVectors) {
-  const std::string abc = "abc";
-  EXPECT_EQ(default_rig::Sha256Hex(std::span(reinterpret_cast<const uint8_t*>(abc.data()), 3)),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  EXPECT_EQ(default_rig::Sha256Hex({}),
-            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-  const std::string two_blocks = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
-  EXPECT_EQ(default_rig::Sha256Hex(std::span(
-                reinterpret_cast<const uint8_t*>(two_blocks.data()), two_blocks.size())),
-            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+// The character's identity on the wire: the SHA-256 of its bytes, as protocol::Sha256 computes
+// it and as an independent tool (coreutils' sha256sum) does, and as the tool prints it.
+std::string DefaultSha256() {
+  return protocol::HexString(protocol::Sha256(default_rig::DefaultCharacterGlb()));
 }
 
 // A second process (`posecast export-default`) writes the same bytes as this one.
@@ -69,9 +62,15 @@ TEST(DefaultRigExport, ExportDefaultWritesTheSameBytesInAnotherProcess) {
   ASSERT_EQ(RunCommand(Posecast() + " export-default " + out.string(), &stdout_text), 0);
   EXPECT_TRUE(stdout_text.empty()) << "export-default prints nothing on stdout";
   const std::vector<uint8_t> written = ReadBytes(out);
-  EXPECT_EQ(default_rig::Sha256Hex(written), default_rig::DefaultCharacterSha256());
+  EXPECT_EQ(protocol::HexString(protocol::Sha256(written)), DefaultSha256());
   EXPECT_TRUE(written == default_rig::DefaultCharacterGlb());
   EXPECT_FALSE(fs::exists(out.string() + ".tmp"));
+  // coreutils agrees with libcrypto, and the tool reports the same hash on stderr.
+  std::string sha256sum, reported;
+  ASSERT_EQ(RunCommand("sha256sum " + out.string(), &sha256sum), 0);
+  EXPECT_EQ(sha256sum.substr(0, 64), DefaultSha256());
+  ASSERT_EQ(RunCommand(Posecast() + " export-default " + out.string() + " 2>&1", &reported), 0);
+  EXPECT_NE(reported.find("sha256 " + DefaultSha256()), std::string::npos) << reported;
 }
 
 TEST(DefaultRigExport, ExportDefaultRejectsBadArguments) {
@@ -129,8 +128,9 @@ TEST(DefaultRigExport, DemoPrintsASummaryAndWritesTheGlb) {
   fs::remove(out);
   std::string text;
   ASSERT_EQ(RunCommand(Posecast() + " demo --out " + out.string(), &text), 0);
+  const std::string sha256 = DefaultSha256();
   for (const char* expected : {"23 joints", "walk", "run", "idle", "wave", "1.40 m/s", "foot_l",
-                               "hand_r", "head", default_rig::DefaultCharacterSha256().c_str()}) {
+                               "hand_r", "head", sha256.c_str()}) {
     EXPECT_NE(text.find(expected), std::string::npos) << expected << " in:\n" << text;
   }
   EXPECT_TRUE(ReadBytes(out) == default_rig::DefaultCharacterGlb());

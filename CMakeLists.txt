@@ -43,7 +43,7 @@ function(posecast_defaults target)
 endfunction()
 
 add_subdirectory(anim)
-foreach(dir protocol client server)
+foreach(dir cli protocol client server)
   if(EXISTS "${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

@@ -1,4 +1,5 @@
-# Programs: `posecast` (the command-line tool, one subcommand dispatcher) and later `posecastd`.
+# Programs: `posecast` (the command-line tool: one CLI11 command line, a subcommand per
+# commands/*.cc) and `posecastd` (daemon/).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/input/CMakeLists.txt")
   add_subdirectory(input)
 endif()
@@ -12,7 +13,8 @@ foreach(lib posecast_anim_import posecast_default_rig posecast_graph posecast_pr
     target_link_libraries(posecast PRIVATE ${lib})
   endif()
 endforeach()
-target_link_libraries(posecast PRIVATE posecast::anim nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(posecast PRIVATE posecast::cli posecast::anim nlohmann_json::nlohmann_json
+                      Threads::Threads)
 
 # posecastd and its library (server/daemon/).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt")

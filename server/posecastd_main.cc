@@ -10,6 +10,8 @@
 #include <string>
 #include <string_view>
 
+#include "cli/command_line.h"
+#include "cli/values.h"
 #include "server/daemon/config.h"
 #include "server/daemon/live_input.h"
 #include "server/daemon/log.h"
@@ -20,104 +22,111 @@
 
 namespace {
 
-constexpr const char* kUsage =
+using namespace posecast::daemon;
+
+// Everything the command line sets; flags override the config file.
+struct Flags {
+  std::optional<std::string> config_path, state_dir, hid_replay, hid_descriptor, take_dir;
+  std::optional<HostPort> listen, metrics, http;
+  int64_t for_ns = 0;  // --for: 0 runs until a signal
+};
+
+constexpr const char* kSynopsis =
     "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
     "                 [--config FILE] [--for DURATION] [--http HOST:PORT]\n"
-    "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]\n"
-    "\n"
-    "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
-    "streams joint palettes to clients over UDP (or TCP), with TCP as the control channel.\n"
-    "\n"
-    "  --listen HOST:PORT   TCP and UDP address for clients (default 127.0.0.1:7430; port 0\n"
-    "                       picks one)\n"
-    "  --metrics HOST:PORT  serve Prometheus metrics over HTTP at /metrics (default: off)\n"
-    "  --state-dir DIR      persist entities, parameters and graph state in DIR; restore at start\n"
-    "                       (default: off)\n"
-    "  --config FILE        TOML config: rigs, graphs, entities, listen addresses, tick rate,\n"
-    "                       tokens, limits (re-read on SIGHUP)\n"
-    "  --for DURATION       run that long (e.g. 10s, 2m, 500ms), print tick statistics, exit 0\n"
-    "  --http HOST:PORT     serve the browser viewer at http://HOST:PORT/ and the protocol over\n"
-    "                       WebSocket at /ws (default: off)\n"
-    "  --hid-replay FILE    feed a controller recording (.hidrecord, .events, .usbtrace.txt)\n"
-    "                       through the live input path, paced by its timestamps, instead of\n"
-    "                       the hidraw/libusb devices (bindings: server/input/README.md)\n"
-    "  --hid-descriptor F   report descriptor (.desc.hex) for an .events recording (default:\n"
-    "                       the recording's name with .events replaced by .desc.hex)\n"
-    "  --take-dir DIR       record takes into DIR: entities with record = true (or, when none\n"
-    "                       says so, every entity with bindings); see `posecast take`\n"
-    "  --help               print this help and exit\n"
-    "\n"
-    "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
-    "and which waves now and then. Command-line flags override the config file. SIGTERM and\n"
-    "SIGINT shut down cleanly (writing the state directory); SIGHUP reloads the config.\n";
+    "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]";
 
-int Usage(const char* problem) {
-  std::fprintf(stderr, "posecastd: %s\n%s", problem, kUsage);
-  return 2;
+constexpr const char* kDescription =
+    "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
+    "streams joint palettes to clients over UDP (or TCP), with TCP as the control channel.";
+
+// The defaults of [limits] as the daemon applies them (config.h), so the help cannot drift.
+std::string LimitsText() {
+  const Limits limits;
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "Default limits (a config's [limits] changes them): %d clients, %g s handshake,\n"
+                "%d live entities, %d ticks of pose history, %u-byte messages, %d messages/s per\n"
+                "client (burst %d), %d queued frames per client, %g s write stall.\n",
+                limits.max_clients, static_cast<double>(limits.handshake_timeout_ns) / 1e9,
+                limits.max_entities, limits.history_ticks, limits.max_message_bytes,
+                limits.max_messages_per_second, limits.message_burst, limits.send_queue_frames,
+                static_cast<double>(limits.write_stall_timeout_ns) / 1e9);
+  return text;
 }
 
-}  // namespace
+void AddFlags(CLI::App& app, Flags* f) {
+  using posecast::cli::AddText;
+  using posecast::cli::AddValue;
+  const auto host_port = [](const std::string& text, std::optional<HostPort>* out) {
+    HostPort h;
+    if (!ParseHostPort(text, &h)) return false;
+    *out = h;
+    return true;
+  };
+  AddValue<std::optional<HostPort>>(
+      app, "--listen", &f->listen, host_port, "HOST:PORT",
+      "TCP and UDP address for clients (default 127.0.0.1:7430; port 0\npicks one)")
+      ->type_name("HOST:PORT");
+  AddValue<std::optional<HostPort>>(app, "--metrics", &f->metrics, host_port, "HOST:PORT",
+                                    "serve Prometheus metrics over HTTP at /metrics (default: off)")
+      ->type_name("HOST:PORT");
+  AddText(app, "--state-dir", &f->state_dir,
+          "persist entities, parameters and graph state in DIR; restore at start\n"
+          "(default: off)")
+      ->type_name("DIR");
+  AddText(app, "--config", &f->config_path,
+          "TOML config: rigs, graphs, entities, listen addresses, tick rate,\n"
+          "tokens, limits (re-read on SIGHUP)")
+      ->type_name("FILE");
+  AddValue<int64_t>(app, "--for", &f->for_ns, ParseDuration, "a duration such as 10s or 2m",
+                    "run that long (e.g. 10s, 2m, 500ms), print tick statistics, exit 0")
+      ->type_name("DURATION");
+  AddValue<std::optional<HostPort>>(
+      app, "--http", &f->http, host_port, "HOST:PORT",
+      "serve the browser viewer at http://HOST:PORT/ and the protocol over\n"
+      "WebSocket at /ws (default: off)")
+      ->type_name("HOST:PORT");
+  AddText(app, "--hid-replay", &f->hid_replay,
+          "feed a controller recording (.hidrecord, .events, .usbtrace.txt)\n"
+          "through the live input path, paced by its timestamps, instead of\n"
+          "the hidraw/libusb devices (bindings: server/input/README.md)")
+      ->type_name("FILE");
+  AddText(app, "--hid-descriptor", &f->hid_descriptor,
+          "report descriptor (.desc.hex) for an .events recording (default:\n"
+          "the recording's name with .events replaced by .desc.hex)")
+      ->type_name("F");
+  AddText(app, "--take-dir", &f->take_dir,
+          "record takes into DIR: entities with record = true (or, when none\n"
+          "says so, every entity with bindings); see `posecast take`")
+      ->type_name("DIR");
+}
 
-int main(int argc, char** argv) {
-  using namespace posecast::daemon;
-  std::optional<std::string> listen, metrics, state_dir, config_path, for_text, http;
-  std::optional<std::string> hid_replay, hid_descriptor, take_dir;
-  for (int i = 1; i < argc; ++i) {
-    const std::string_view arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    auto value = [&](std::optional<std::string>& out) {
-      if (i + 1 >= argc) return false;
-      out = argv[++i];
-      return true;
-    };
-    bool ok = false;
-    if (arg == "--listen") ok = value(listen);
-    else if (arg == "--metrics") ok = value(metrics);
-    else if (arg == "--state-dir") ok = value(state_dir);
-    else if (arg == "--config") ok = value(config_path);
-    else if (arg == "--for") ok = value(for_text);
-    else if (arg == "--http") ok = value(http);
-    else if (arg == "--hid-replay") ok = value(hid_replay);
-    else if (arg == "--hid-descriptor") ok = value(hid_descriptor);
-    else if (arg == "--take-dir") ok = value(take_dir);
-    else return Usage(("unknown argument '" + std::string(arg) + "'").c_str());
-    if (!ok) return Usage(("missing value for " + std::string(arg)).c_str());
-  }
-
+int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
+  const std::optional<std::string>& config_path = flags.config_path;
   DaemonConfig config;
   if (config_path) {
     ConfigResult result = LoadConfigFile(*config_path);
     if (!result.config) {
-      for (const std::string& p : result.problems) std::fprintf(stderr, "posecastd: %s\n", p.c_str());
+      for (const std::string& p : result.problems)
+        std::fprintf(stderr, "posecastd: %s\n", p.c_str());
       return 1;
     }
     config = std::move(*result.config);
   }
-  if (listen && !ParseHostPort(*listen, &config.listen)) {
-    return Usage(("--listen: expected HOST:PORT, got '" + *listen + "'").c_str());
-  }
-  if (metrics) {
-    HostPort m;
-    if (!ParseHostPort(*metrics, &m)) {
-      return Usage(("--metrics: expected HOST:PORT, got '" + *metrics + "'").c_str());
-    }
-    config.metrics = m;
-  }
-  if (state_dir) config.state_dir = *state_dir;
-  HostPort http_address;
-  if (http && !ParseHostPort(*http, &http_address)) {
-    return Usage(("--http: expected HOST:PORT, got '" + *http + "'").c_str());
-  }
+  if (flags.listen) config.listen = *flags.listen;
+  if (flags.metrics) config.metrics = *flags.metrics;
+  if (flags.state_dir) config.state_dir = *flags.state_dir;
+  const std::optional<HostPort>& http = flags.http;
 #ifndef POSECAST_HAVE_WEB
-  if (http) return Usage("--http: this posecastd was built without websocketpp");
+  if (http) return cl.Fail(cl.app(), "--http: this posecastd was built without websocketpp");
+#else
+  (void)cl;
 #endif
-  int64_t for_ns = 0;
-  if (for_text && !ParseDuration(*for_text, &for_ns)) {
-    return Usage(("--for: expected a duration such as 10s or 2m, got '" + *for_text + "'").c_str());
-  }
+  const int64_t for_ns = flags.for_ns;
+  const std::optional<std::string>& hid_replay = flags.hid_replay;
+  const std::optional<std::string>& hid_descriptor = flags.hid_descriptor;
+  const std::optional<std::string>& take_dir = flags.take_dir;
 
   // SIGTERM/SIGINT/SIGHUP are handled by the server's signal_set (installed in Start); a peer
   // that hangs up must not kill the process.
@@ -135,7 +144,8 @@ int main(int argc, char** argv) {
   input_flags.hid_replay = hid_replay.value_or("");
   input_flags.hid_descriptor = hid_descriptor.value_or("");
   if (take_dir) input_flags.take_dir = *take_dir;
-  if (config_path) input_flags.config_label = std::filesystem::path(*config_path).filename().string();
+  if (config_path)
+    input_flags.config_label = std::filesystem::path(*config_path).filename().string();
   std::vector<std::string> input_problems;
   std::unique_ptr<LiveInput> live_input =
       LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);
@@ -154,8 +164,8 @@ int main(int argc, char** argv) {
                  : host;
     };
     posecast::web::WebServerOptions options;
-    options.http_host = http_address.host == "localhost" ? "127.0.0.1" : http_address.host;
-    options.http_port = http_address.port;
+    options.http_host = http->host == "localhost" ? "127.0.0.1" : http->host;
+    options.http_port = http->port;
     options.daemon_host = loopback(server.config().listen.host);
     options.daemon_port = server.listen_port();
     options.log = [&log](const std::string& line) { log.Printf("posecastd: %s", line.c_str()); };
@@ -166,8 +176,8 @@ int main(int argc, char** argv) {
       log.Flush();
       return 1;
     }
-    log.Printf("posecastd: http on %s:%u (web viewer at /, WebSocket at /ws)",
-               http_address.host.c_str(), static_cast<unsigned>(web->port()));
+    log.Printf("posecastd: http on %s:%u (web viewer at /, WebSocket at /ws)", http->host.c_str(),
+               static_cast<unsigned>(web->port()));
   }
   const int status = server.Run(for_ns);
   live_input->Stop();
@@ -178,4 +188,20 @@ int main(int argc, char** argv) {
   live_input->Stop();
   return status;
 #endif
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using posecast::cli::CommandLine;
+  Flags flags;
+  CommandLine cl("posecastd", kDescription, posecast::cli::Usage{"posecastd", kSynopsis, 2},
+                 [&cl, &flags] { return RunDaemon(cl, flags); });
+  cl.app().footer(
+      "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
+      "and which waves now and then. Command-line flags override the config file. SIGTERM and\n"
+      "SIGINT shut down cleanly (writing the state directory); SIGHUP reloads the config.\n\n" +
+      LimitsText());
+  AddFlags(cl.app(), &flags);
+  return cl.Run(argc, argv);
 }

@@ -15,6 +15,8 @@
 #include <thread>
 #include <vector>
 
+#include "cli/command_line.h"
+#include "cli/values.h"
 #include "client/lib/client.h"
 #include "client/view/headless_context.h"
 #include "client/view/png_writer.h"
@@ -28,21 +30,15 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr const char* kUsage =
-    "usage: posecast-view --connect HOST:PORT [--size WxH] [--headless --frames N --out DIR] [--hud]\n"
-    "                     [--cache DIR] [--timeout S]\n"
-    "  --connect HOST:PORT  posecastd address (required)\n"
-    "  --size WxH           image/window size (default 640x480)\n"
-    "  --headless           render offscreen through EGL; never opens a display\n"
-    "  --frames N           headless: write N consecutive ticks; window: close after N frames\n"
-    "  --out DIR            headless: where frame_0000.png/.json ... go (created)\n"
-    "  --hud                draw a text line: frames/s, stream latency, entity names, problems\n"
-    "  --cache DIR          asset cache (default $XDG_CACHE_HOME/posecast/assets or\n"
-    "                       ~/.cache/posecast/assets)\n"
-    "  --timeout S          headless: seconds to wait for a mesh and a first palette (default 30)\n";
+constexpr const char* kSynopsis =
+    "usage: posecast-view --connect HOST:PORT [--size WxH] [--headless --frames N --out DIR] "
+    "[--hud]\n"
+    "                     [--cache DIR] [--timeout S]";
 
 struct Options {
-  std::string connect;
+  std::string connect;  // as given, for messages
+  std::string host;
+  uint16_t port = 0;
   int width = 640, height = 480;
   bool headless = false;
   int frames = 0;
@@ -52,71 +48,51 @@ struct Options {
   int timeout_s = 30;
 };
 
-bool ParsePositive(std::string_view text, int max, int* out) {
-  if (text.empty() || text.size() > 6) return false;
-  int v = 0;
-  for (char c : text) {
-    if (c < '0' || c > '9') return false;
-    v = v * 10 + (c - '0');
+bool ParseSize(const std::string& text, Options* o) {
+  const size_t x = text.find('x');
+  int64_t w = 0, h = 0;
+  if (x == std::string::npos ||
+      !cli::ParseCount(std::string_view(text).substr(0, x), 1, 8192, &w) ||
+      !cli::ParseCount(std::string_view(text).substr(x + 1), 1, 8192, &h)) {
+    return false;
   }
-  if (v < 1 || v > max) return false;
-  *out = v;
+  o->width = static_cast<int>(w);
+  o->height = static_cast<int>(h);
   return true;
 }
 
-bool ParseArgs(int argc, char** argv, Options* o, std::string* error) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string_view a = argv[i];
-    auto value = [&](std::string_view* v) {
-      if (i + 1 >= argc) {
-        *error = std::string(a) + " needs a value";
-        return false;
-      }
-      *v = argv[++i];
-      return true;
-    };
-    std::string_view v;
-    if (a == "--connect") {
-      if (!value(&v)) return false;
-      o->connect = std::string(v);
-    } else if (a == "--size") {
-      if (!value(&v)) return false;
-      const size_t x = v.find('x');
-      if (x == std::string_view::npos || !ParsePositive(v.substr(0, x), 8192, &o->width) ||
-          !ParsePositive(v.substr(x + 1), 8192, &o->height)) {
-        *error = "--size: '" + std::string(v) + "' is not WxH (1..8192)";
-        return false;
-      }
-    } else if (a == "--headless") {
-      o->headless = true;
-    } else if (a == "--frames") {
-      if (!value(&v)) return false;
-      if (!ParsePositive(v, 100000, &o->frames)) {
-        *error = "--frames: '" + std::string(v) + "' is not a count >= 1";
-        return false;
-      }
-    } else if (a == "--out") {
-      if (!value(&v)) return false;
-      o->out = std::string(v);
-    } else if (a == "--hud") {
-      o->hud = true;
-    } else if (a == "--timeout") {
-      if (!value(&v)) return false;
-      if (!ParsePositive(v, 3600, &o->timeout_s)) {
-        *error = "--timeout: '" + std::string(v) + "' is not a number of seconds >= 1";
-        return false;
-      }
-    } else if (a == "--cache") {
-      if (!value(&v)) return false;
-      o->cache = std::filesystem::path(v);
-    } else {
-      *error = "unexpected argument '" + std::string(a) + "'";
-      return false;
-    }
-  }
-  if (o->connect.empty()) *error = "missing --connect HOST:PORT";
-  else if (o->headless && (o->frames == 0 || o->out.empty())) *error = "--headless needs --frames N and --out DIR";
-  return error->empty();
+void AddFlags(CLI::App& app, Options* o) {
+  cli::AddValue<Options>(
+      app, "--connect", o,
+      [](const std::string& text, Options* out) {
+        out->connect = text;
+        return client::ParseAddress(text, &out->host, &out->port);
+      },
+      "HOST:PORT", "posecastd address (required)")
+      ->required()
+      ->type_name("HOST:PORT");
+  cli::AddValue<Options>(app, "--size", o, ParseSize, "WxH (1..8192)",
+                         "image/window size (default 640x480)")
+      ->type_name("WxH");
+  app.add_flag("--headless", o->headless, "render offscreen through EGL; never opens a display");
+  cli::AddCount(app, "--frames", &o->frames, 1, 100000,
+                "headless: write N consecutive ticks; window: close after N frames");
+  app.add_option("--out", o->out, "headless: where frame_0000.png/.json ... go (created)")
+      ->type_name("DIR");
+  app.add_flag("--hud", o->hud,
+               "draw a text line: frames/s, stream latency, entity names, problems");
+  cli::AddValue<std::optional<std::filesystem::path>>(
+      app, "--cache", &o->cache,
+      [](const std::string& text, std::optional<std::filesystem::path>* out) {
+        *out = std::filesystem::path(text);
+        return true;
+      },
+      "a folder",
+      "asset cache (default $XDG_CACHE_HOME/posecast/assets or\n~/.cache/posecast/assets)")
+      ->type_name("DIR");
+  cli::AddCount(app, "--timeout", &o->timeout_s, 1, 3600,
+                "headless: seconds to wait for a mesh and a first palette (default 30)")
+      ->type_name("S");
 }
 
 std::optional<std::filesystem::path> DefaultCache() {
@@ -191,7 +167,8 @@ int RunHeadless(const Options& o, client::Client* client, HudStats* stats) {
   std::error_code ec;
   std::filesystem::create_directories(o.out, ec);
   if (ec) {
-    std::fprintf(stderr, "posecast-view: cannot create %s: %s\n", o.out.c_str(), ec.message().c_str());
+    std::fprintf(stderr, "posecast-view: cannot create %s: %s\n", o.out.c_str(),
+                 ec.message().c_str());
     return 1;
   }
   Viewer viewer(client, &renderer);
@@ -267,8 +244,8 @@ int RunHeadless(const Options& o, client::Client* client, HudStats* stats) {
       return 1;
     }
   }
-  std::fprintf(stderr, "posecast-view: wrote %d frames (ticks %u..%u) to %s\n", o.frames, first_tick,
-               first_tick + static_cast<uint32_t>(o.frames - 1), o.out.c_str());
+  std::fprintf(stderr, "posecast-view: wrote %d frames (ticks %u..%u) to %s\n", o.frames,
+               first_tick, first_tick + static_cast<uint32_t>(o.frames - 1), o.out.c_str());
   return 0;
 }
 
@@ -321,29 +298,25 @@ int RunWindow(const Options& o, client::Client* client, HudStats* stats) {
 int main(int argc, char** argv) {
   using namespace posecast;
   view::Options options;
-  std::string error;
-  if (argc == 2 && (std::string_view(argv[1]) == "--help" || std::string_view(argv[1]) == "-h")) {
-    std::fputs(view::kUsage, stdout);
-    return 0;
-  }
-  if (!view::ParseArgs(argc, argv, &options, &error)) {
-    std::fprintf(stderr, "posecast-view: %s\n%s", error.c_str(), view::kUsage);
-    return 2;
-  }
-  std::string host;
-  uint16_t port = 0;
-  if (!client::ParseAddress(options.connect, &host, &port)) {
-    std::fprintf(stderr, "posecast-view: --connect: '%s' is not HOST:PORT\n", options.connect.c_str());
-    return 2;
-  }
-  client::Client client(view::MakeClientOptions(options, host, port));
-  view::HudStats stats;
-  client.on_frame = [&stats](const client::FrameInfo& info) {
-    const double ms = info.latency_ns / 1e6;
-    if (!std::isfinite(ms)) return;
-    stats.latency_ms = stats.have_latency ? 0.95 * stats.latency_ms + 0.05 * ms : ms;
-    stats.have_latency = true;
-  };
-  return options.headless ? view::RunHeadless(options, &client, &stats)
-                          : view::RunWindow(options, &client, &stats);
+  cli::CommandLine cl(
+      "posecast-view",
+      "The thin render client: fetches each rig's mesh by content hash, subscribes, and draws\n"
+      "every entity skinned on the GPU (a window, or --headless through EGL).",
+      cli::Usage{"posecast-view", view::kSynopsis, 2}, [&cl, &options] {
+        if (options.headless && (options.frames == 0 || options.out.empty())) {
+          return cl.Fail(cl.app(), "--headless needs --frames N and --out DIR");
+        }
+        client::Client client(view::MakeClientOptions(options, options.host, options.port));
+        view::HudStats stats;
+        client.on_frame = [&stats](const client::FrameInfo& info) {
+          const double ms = info.latency_ns / 1e6;
+          if (!std::isfinite(ms)) return;
+          stats.latency_ms = stats.have_latency ? 0.95 * stats.latency_ms + 0.05 * ms : ms;
+          stats.have_latency = true;
+        };
+        return options.headless ? view::RunHeadless(options, &client, &stats)
+                                : view::RunWindow(options, &client, &stats);
+      });
+  view::AddFlags(cl.app(), &options);
+  return cl.Run(argc, argv);
 }

@@ -1,44 +1,29 @@
-// Subcommands of the `posecast` tool. Each takes the arguments after its own name and returns
-// the process exit status. Errors go to stderr; stdout carries only the command's output.
+// Subcommands of the `posecast` tool. Each Add* function (in commands/<name>.cc) adds its
+// command under `parent` (the tool's root, see posecast_main.cc) with its options, its usage
+// and the action that runs it; a new command is one more Add* here and one line in main.
+// Errors go to stderr; stdout carries only the command's output.
 #pragma once
 
-#include <span>
 #include <string_view>
+
+#include "cli/command_line.h"
 
 namespace posecast::cli {
 
-using Args = std::span<const std::string_view>;
+void AddInspect(CommandLine& cl, CLI::App& parent);        // inspect.cc
+void AddEval(CommandLine& cl, CLI::App& parent);           // eval.cc
+void AddGraph(CommandLine& cl, CLI::App& parent);          // graph.cc: check | show | run
+void AddHid(CommandLine& cl, CLI::App& parent);            // hid.cc: replay | list | monitor
+void AddTake(CommandLine& cl, CLI::App& parent);           // take.cc: export | replay
+void AddExportDefault(CommandLine& cl, CLI::App& parent);  // export_default.cc
+void AddDemo(CommandLine& cl, CLI::App& parent);           // demo.cc
+// Daemon tools (posecastd, client/lib): watch.cc, set.cc, fire.cc.
+void AddWatch(CommandLine& cl, CLI::App& parent);
+void AddSet(CommandLine& cl, CLI::App& parent);
+void AddFire(CommandLine& cl, CLI::App& parent);
 
-struct Command {
-  std::string_view name;
-  std::string_view usage;  // one line, shown by `posecast --help`
-  int (*run)(Args args);
-};
-
-// The table lives in posecast_main.cc; each entry's function lives in commands/<name>.cc.
-
-int RunHid(Args args);  // commands/hid.cc
-int RunTake(Args args);  // commands/take.cc: take export | replay
-
-// export_default.cc: `posecast export-default OUT.glb`.
-int RunExportDefault(Args args);
 // Writes the default character's GLB to `path` (via a temporary file); false with a message on
-// stderr when it cannot.
+// stderr when it cannot. export_default.cc, also used by demo.
 bool WriteDefaultCharacter(std::string_view path);
-// demo.cc: `posecast demo [--out FILE.glb]`, the main job until the daemon exists.
-int RunDemo(Args args);
-
-// inspect.cc: `posecast inspect FILE|default`.
-int RunInspect(Args args);
-// eval.cc: `posecast eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] [--vertices]`.
-int RunEval(Args args);
-
-// graph.cc: `posecast graph check|show|run` (animation graphs, anim/graph/).
-int RunGraph(Args args);
-
-// watch.cc / set.cc / fire.cc: daemon tools (posecastd, client/lib).
-int RunWatch(Args args);
-int RunSet(Args args);
-int RunFire(Args args);
 
 }  // namespace posecast::cli

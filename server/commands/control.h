@@ -1,4 +1,4 @@
-// Shared by `posecast set` and `posecast fire`: argument parsing and a one-shot controller
+// Shared by `posecast set` and `posecast fire`: their common arguments and a one-shot controller
 // connection (no subscription) that resolves ENTITY by name (or numeric id).
 #pragma once
 
@@ -9,40 +9,48 @@
 #include <string_view>
 #include <vector>
 
+#include "cli/values.h"
 #include "client/lib/client.h"
 #include "server/commands/commands.h"
 
 namespace posecast::cli {
 
+// ENTITY and --token of a control command, and its action's address.
 struct ControlArgs {
-  std::vector<std::string_view> positional;
+  client::ClientOptions address;  // host and port
+  std::string entity;
   std::string token;
-  bool has_token = false;
+  bool has_token = false;  // --token given (even empty): connect as a controller
 };
 
-inline bool ParseControlArgs(const char*, Args args, size_t positional, ControlArgs* out) {
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--token") {
-      if (i + 1 >= args.size()) return false;
-      out->token = std::string(args[++i]);
-      out->has_token = true;
-    } else if (args[i].starts_with("--")) {
-      return false;
-    } else {
-      out->positional.push_back(args[i]);
-    }
-  }
-  return out->positional.size() == positional;
+// Adds the positionals HOST:PORT and ENTITY, and --token, to a control command.
+inline void AddControlArgs(CLI::App& cmd, ControlArgs* args) {
+  AddValue<client::ClientOptions>(
+      cmd, "ADDRESS", &args->address,
+      [](const std::string& text, client::ClientOptions* c) {
+        return client::ParseAddress(text, &c->host, &c->port);
+      },
+      "HOST:PORT", "posecastd's address (HOST:PORT)")
+      ->required()
+      ->type_name("");
+  cmd.add_option("ENTITY", args->entity, "entity name (or numeric id)")->required()->type_name("");
+}
+inline void AddTokenOption(CLI::App& cmd, ControlArgs* args) {
+  cmd.add_option_function<std::string>(
+         "--token",
+         [args](const std::string& token) {
+           args->token = token;
+           args->has_token = true;
+         },
+         "controller token (posecastd logs it at start); without it the daemon refuses")
+      ->type_name("T");
 }
 
 template <class Action>
 int RunControl(const char* command, const ControlArgs& args, Action action) {
   client::ClientOptions options;
-  if (!client::ParseAddress(std::string(args.positional[0]), &options.host, &options.port)) {
-    std::fprintf(stderr, "posecast %s: expected HOST:PORT, got '%.*s'\n", command,
-                 static_cast<int>(args.positional[0].size()), args.positional[0].data());
-    return 2;
-  }
+  options.host = args.address.host;
+  options.port = args.address.port;
   options.role = args.has_token ? protocol::Role::kController : protocol::Role::kViewer;
   options.token = args.token;
   options.subscribe = false;
@@ -54,7 +62,7 @@ int RunControl(const char* command, const ControlArgs& args, Action action) {
     std::fprintf(stderr, "posecast %s: refused: %s\n", command, error.c_str());
     return 1;
   }
-  const std::string entity(args.positional[1]);
+  const std::string& entity = args.entity;
   const client::EntityState* e = client.FindEntityByName(entity);
   if (e == nullptr) {
     char* end = nullptr;
@@ -62,7 +70,8 @@ int RunControl(const char* command, const ControlArgs& args, Action action) {
     if (end != entity.c_str() && *end == '\0') e = client.FindEntity(static_cast<uint32_t>(id));
   }
   if (e == nullptr) {
-    std::fprintf(stderr, "posecast %s: refused: no entity '%s' on the daemon\n", command, entity.c_str());
+    std::fprintf(stderr, "posecast %s: refused: no entity '%s' on the daemon\n", command,
+                 entity.c_str());
     return 1;
   }
   if (!action(client, e->id, &error)) {

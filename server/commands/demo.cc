@@ -3,6 +3,7 @@
 // with the runtime jobs (joints, clips, joint positions over one walk cycle) and writes the
 // character as a .glb (default: default.glb in the current directory).
 #include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -41,21 +42,7 @@ int FindSlot(const anim::Skeleton& s, const std::string& name) {
   return -1;
 }
 
-}  // namespace
-
-int RunDemo(Args args) {
-  std::string out = "default.glb";
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--out" && i + 1 < args.size()) {
-      out = std::string(args[++i]);
-    } else if (args[i].rfind("--out=", 0) == 0 && args[i].size() > 6) {
-      out = std::string(args[i].substr(6));
-    } else {
-      std::fprintf(stderr, "usage: posecast demo [--out FILE.glb]\n");
-      return 2;
-    }
-  }
-
+int Demo(const std::string& out) {
   anim::import::Asset asset;
   std::string error;
   if (!LoadAsset("default", &asset, &error)) {
@@ -84,7 +71,8 @@ int RunDemo(Args args) {
     const double speed = ClipSpeed(clip.name);
     std::printf("  %-5s %6.3f s  %3d tracks", clip.name.c_str(), clip.duration(),
                 clip.num_tracks());
-    if (speed > 0.0) std::printf("  %.2f m/s in place (move the character +Z at this speed)", speed);
+    if (speed > 0.0)
+      std::printf("  %.2f m/s in place (move the character +Z at this speed)", speed);
     std::printf("\n");
   }
 
@@ -97,8 +85,9 @@ int RunDemo(Args args) {
     const anim::Clip& clip = rig.clips[static_cast<size_t>(walk)];
     const double speed = ClipSpeed("walk");
     const char* joints[] = {"foot_l", "foot_r", "hand_l", "hand_r", "head"};
-    std::printf("\nwalk cycle, joint positions x y z in model space (world z = model z + %.2f t):\n",
-                speed);
+    std::printf(
+        "\nwalk cycle, joint positions x y z in model space (world z = model z + %.2f t):\n",
+        speed);
     std::printf("  %6s", "t");
     for (const char* j : joints) std::printf("  %-23s", j);
     std::printf("\n");
@@ -142,6 +131,20 @@ int RunDemo(Args args) {
   if (!WriteDefaultCharacter(out)) return 1;
   std::printf("\nwrote %s\n", out.c_str());
   return 0;
+}
+
+}  // namespace
+
+void AddDemo(CommandLine& cl, CLI::App& parent) {
+  auto out = std::make_shared<std::string>("default.glb");
+  CLI::App& cmd = cl.Add(parent, "demo", "a tour of the embedded default character",
+                         Usage{"posecast demo", "usage: posecast demo [--out FILE.glb]"},
+                         [out] { return Demo(*out); });
+  cmd.add_option("--out", *out, "where the character's .glb goes (default: default.glb)")
+      ->type_name("FILE.glb")
+      ->check([](const std::string& v) {
+        return v.empty() ? std::string("expected a file name") : std::string();
+      });
 }
 
 }  // namespace posecast::cli

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -14,6 +15,7 @@
 #include "anim/local_to_model_job.h"
 #include "anim/palette_job.h"
 #include "anim/sampling_job.h"
+#include "cli/values.h"
 #include "server/commands/commands.h"
 #include "server/commands/load_asset.h"
 
@@ -41,7 +43,8 @@ bool ParseTimes(std::string_view text, std::vector<double>* out, std::string* er
   size_t start = 0;
   while (true) {
     const size_t comma = text.find(',', start);
-    const std::string item(text.substr(start, comma == std::string_view::npos ? comma : comma - start));
+    const std::string item(
+        text.substr(start, comma == std::string_view::npos ? comma : comma - start));
     char* end = nullptr;
     errno = 0;
     const double t = std::strtod(item.c_str(), &end);
@@ -64,58 +67,6 @@ bool ParseIndex(std::string_view text, int* out) {
   }
   *out = v;
   return true;
-}
-
-bool ParseArgs(Args args, EvalOptions* o, std::string* error) {
-  bool have_times = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    std::string_view a = args[i];
-    std::string_view value;
-    bool inline_value = false;
-    if (a.rfind("--", 0) == 0) {
-      if (const size_t eq = a.find('='); eq != std::string_view::npos) {
-        value = a.substr(eq + 1);
-        a = a.substr(0, eq);
-        inline_value = true;
-      }
-    }
-    auto take_value = [&](std::string_view name) {
-      if (inline_value) return true;
-      // The next argument is the value even when it starts with '-' (negative times).
-      if (i + 1 >= args.size()) {
-        *error = std::string(name) + " needs a value";
-        return false;
-      }
-      value = args[++i];
-      return true;
-    };
-    if (a == "--clip") {
-      if (!take_value(a)) return false;
-      o->clip = std::string(value);
-    } else if (a == "--times") {
-      if (!take_value(a) || !ParseTimes(value, &o->times, error)) return false;
-      have_times = true;
-    } else if (a == "--skin") {
-      int skin = 0;
-      if (!take_value(a)) return false;
-      if (!ParseIndex(value, &skin)) {
-        *error = "--skin: '" + std::string(value) + "' is not a skin index";
-        return false;
-      }
-      o->skin = skin;
-    } else if (a == "--vertices" && !inline_value) {
-      o->vertices = true;
-    } else if (a.rfind("--", 0) != 0 && o->file.empty()) {
-      o->file = std::string(a);
-    } else {
-      *error = "unexpected argument '" + std::string(args[i]) + "'";
-      return false;
-    }
-  }
-  if (o->file.empty()) *error = "missing FILE (or 'default')";
-  else if (o->clip.empty()) *error = "missing --clip NAME|INDEX";
-  else if (!have_times) *error = "missing --times T1,T2,...";
-  return error->empty();
 }
 
 // Name first, then index.
@@ -279,7 +230,8 @@ int EvalNodes(const Asset& asset, const EvalOptions& o) {
   };
   std::sort(moved_slots.begin(), moved_slots.end(), by_node);
   std::sort(weight_tracks.begin(), weight_tracks.end(), [&](int a, int b) {
-    return by_node(clip.tracks[static_cast<size_t>(a)].slot, clip.tracks[static_cast<size_t>(b)].slot);
+    return by_node(clip.tracks[static_cast<size_t>(a)].slot,
+                   clip.tracks[static_cast<size_t>(b)].slot);
   });
 
   Json out;
@@ -321,23 +273,61 @@ int EvalNodes(const Asset& asset, const EvalOptions& o) {
   return 0;
 }
 
-}  // namespace
-
-int RunEval(Args args) {
-  EvalOptions o;
-  std::string error;
-  if (!ParseArgs(args, &o, &error)) {
-    return Fail(error + "\nusage: posecast eval FILE|default --clip NAME|INDEX --times T1,T2,... "
-                        "[--skin N] [--vertices]");
-  }
+int Eval(const EvalOptions& o) {
   Asset asset;
+  std::string error;
   if (!LoadAsset(o.file, &asset, &error)) return Fail(error);
   if (asset.skins.empty()) {
     if (o.skin.has_value()) return Fail(asset.name + ": --skin given but the file has no skins");
-    if (o.vertices) return Fail(asset.name + ": --vertices needs a skinned mesh; the file has no skins");
+    if (o.vertices)
+      return Fail(asset.name + ": --vertices needs a skinned mesh; the file has no skins");
     return EvalNodes(asset, o);
   }
   return EvalSkin(asset, o);
+}
+
+}  // namespace
+
+void AddEval(CommandLine& cl, CLI::App& parent) {
+  auto o = std::make_shared<EvalOptions>();
+  CLI::App& cmd = cl.Add(
+      parent, "eval", "evaluates a clip at given times and prints one JSON object",
+      Usage{"posecast eval",
+            "usage: posecast eval FILE|default --clip NAME|INDEX --times T1,T2,... [--skin N] "
+            "[--vertices]",
+            1},
+      [o] { return Eval(*o); });
+  cmd.add_option("FILE", o->file, "a .gltf or .glb file, or `default` (the embedded character)")
+      ->required()
+      ->type_name("");
+  cmd.add_option("--clip", o->clip, "animation by name, else by index (a name wins)")
+      ->required()
+      ->type_name("NAME|INDEX");
+  // Repeated --times add up; each value is one comma-separated list (negative times included).
+  cmd.add_option_function<std::vector<std::string>>(
+         "--times",
+         [o](const std::vector<std::string>& lists) {
+           for (const std::string& list : lists) {
+             std::string error;
+             if (!ParseTimes(list, &o->times, &error)) throw CLI::ValidationError(error);
+           }
+         },
+         "seconds on the file's timeline (clamped to each track's keys)")
+      ->required()
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->type_name("T1,T2,...");
+  AddValue<std::optional<int>>(
+      cmd, "--skin", &o->skin,
+      [](const std::string& text, std::optional<int>* out) {
+        int skin = 0;
+        if (!ParseIndex(text, &skin)) return false;
+        *out = skin;
+        return true;
+      },
+      "a skin index", "which skin (default 0)")
+      ->type_name("N");
+  cmd.add_flag("--vertices", o->vertices, "also print the skinned vertex positions");
 }
 
 }  // namespace posecast::cli

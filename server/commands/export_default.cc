@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <system_error>
 
@@ -40,17 +41,24 @@ bool WriteDefaultCharacter(std::string_view path_view) {
   return true;
 }
 
-int RunExportDefault(Args args) {
-  if (args.size() != 1 || args[0].empty() || args[0].front() == '-') {
-    std::fprintf(stderr, "usage: posecast export-default OUT.glb\n");
-    return 2;
-  }
-  const std::string path(args[0]);
-  if (!WriteDefaultCharacter(path)) return 1;
-  const std::vector<uint8_t>& glb = default_rig::DefaultCharacterGlb();
-  std::fprintf(stderr, "wrote %s (%zu bytes, sha256 %s)\n", path.c_str(), glb.size(),
-               protocol::HexString(protocol::Sha256(glb)).c_str());
-  return 0;
+void AddExportDefault(CommandLine& cl, CLI::App& parent) {
+  auto path = std::make_shared<std::string>();
+  CLI::App& cmd =
+      cl.Add(parent, "export-default", "writes the embedded default character as binary glTF",
+             Usage{"posecast export-default", "usage: posecast export-default OUT.glb"}, [path] {
+               if (!WriteDefaultCharacter(*path)) return 1;
+               const std::vector<uint8_t>& glb = default_rig::DefaultCharacterGlb();
+               std::fprintf(stderr, "wrote %s (%zu bytes, sha256 %s)\n", path->c_str(), glb.size(),
+                            protocol::HexString(protocol::Sha256(glb)).c_str());
+               return 0;
+             });
+  cmd.add_option("OUT.glb", *path, "the file to write (replaced atomically)")
+      ->required()
+      ->type_name("")
+      ->check([](const std::string& v) {
+        return v.empty() || v.front() == '-' ? "expected a file name, got '" + v + "'"
+                                             : std::string();
+      });
 }
 
 }  // namespace posecast::cli

@@ -13,6 +13,7 @@
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
 #include "anim/graph/graph_rig.h"
+#include "cli/values.h"
 #include "server/commands/commands.h"
 
 namespace posecast::cli {
@@ -28,31 +29,12 @@ LoadResult LoadNamedGraph(std::string_view file, std::string_view rig_override) 
   return graph::LoadGraphFile(std::filesystem::path(file), rig_override);
 }
 
-int Usage() {
-  std::fprintf(stderr,
-               "usage: posecast graph check FILE|default [--rig PATH]\n"
-               "       posecast graph show default\n"
-               "       posecast graph run FILE|default --ticks N [--inputs F.jsonl] "
-               "[--rig PATH]\n"
-               "                              [--snapshot-at K [--restore]]\n");
-  return 2;
-}
-
-int RunCheck(Args args) {
-  if (args.empty()) return Usage();
-  std::string_view rig;
-  for (size_t i = 1; i < args.size(); ++i) {
-    if (args[i] == "--rig" && i + 1 < args.size()) {
-      rig = args[++i];
-    } else {
-      return Usage();
-    }
-  }
-  const LoadResult result = LoadNamedGraph(args[0], rig);
+int Check(const std::string& file, const std::string& rig) {
+  const LoadResult result = LoadNamedGraph(file, rig);
   for (const std::string& problem : result.problems) std::printf("%s\n", problem.c_str());
   if (result.graph == nullptr) return 1;
-  std::printf("%s: ok\n", args[0] == "default" ? "default.graph.toml"
-                                               : std::filesystem::path(args[0]).filename().c_str());
+  std::printf("%s: ok\n", file == "default" ? "default.graph.toml"
+                                            : std::filesystem::path(file).filename().c_str());
   return 0;
 }
 
@@ -252,51 +234,20 @@ std::string TickLine(const graph::GraphInstance& instance) {
   return line.dump();
 }
 
-int RunRun(Args args) {
-  if (args.empty()) return Usage();
-  std::string_view rig, inputs_path;
+struct RunOptions {
+  std::string file, rig, inputs_path;
   int64_t ticks = -1;
   int64_t snapshot_at = -1;    // snapshot after this tick (--snapshot-at)
   bool restore_fresh = false;  // --restore: continue in a new instance restored from it
-  auto parse_count = [](std::string_view flag, std::string_view arg, int64_t* out) {
-    const std::string text(arg);
-    char* end = nullptr;
-    *out = std::strtoll(text.c_str(), &end, 10);
-    if (end == text.c_str() || *end != '\0' || *out < 0 || *out > 100000000) {
-      std::fprintf(stderr, "posecast graph run: %.*s needs a count, got '%s'\n",
-                   static_cast<int>(flag.size()), flag.data(), text.c_str());
-      return false;
-    }
-    return true;
-  };
-  for (size_t i = 1; i < args.size(); ++i) {
-    if (args[i] == "--restore") {
-      restore_fresh = true;
-      continue;
-    }
-    if (i + 1 >= args.size()) return Usage();
-    if (args[i] == "--snapshot-at") {
-      if (!parse_count("--snapshot-at", args[++i], &snapshot_at)) return 2;
-    } else if (args[i] == "--rig") {
-      rig = args[++i];
-    } else if (args[i] == "--inputs") {
-      inputs_path = args[++i];
-    } else if (args[i] == "--ticks") {
-      const std::string text(args[++i]);
-      char* end = nullptr;
-      ticks = std::strtoll(text.c_str(), &end, 10);
-      if (end == text.c_str() || *end != '\0' || ticks < 0 || ticks > 100000000) {
-        std::fprintf(stderr, "posecast graph run: --ticks needs a count, got '%s'\n", text.c_str());
-        return 2;
-      }
-    } else {
-      return Usage();
-    }
-  }
-  if (ticks < 0 || (restore_fresh && snapshot_at < 0)) return Usage();
+};
+
+int Run(const RunOptions& o) {
+  const int64_t ticks = o.ticks, snapshot_at = o.snapshot_at;
+  const bool restore_fresh = o.restore_fresh;
+  const std::string& inputs_path = o.inputs_path;
   std::vector<InputLine> inputs;
-  if (!inputs_path.empty() && !ReadInputs(std::string(inputs_path), &inputs)) return 1;
-  const LoadResult result = LoadNamedGraph(args[0], rig);
+  if (!inputs_path.empty() && !ReadInputs(inputs_path, &inputs)) return 1;
+  const LoadResult result = LoadNamedGraph(o.file, o.rig);
   if (result.graph == nullptr) {
     for (const std::string& problem : result.problems)
       std::fprintf(stderr, "%s\n", problem.c_str());
@@ -326,17 +277,60 @@ int RunRun(Args args) {
 
 }  // namespace
 
-int RunGraph(Args args) {
-  if (args.empty()) return Usage();
-  const std::string_view sub = args[0];
-  if (sub == "check") return RunCheck(args.subspan(1));
-  if (sub == "show") {
-    if (args.size() != 2 || args[1] != "default") return Usage();
-    std::fwrite(graph::DefaultGraphToml().data(), 1, graph::DefaultGraphToml().size(), stdout);
-    return 0;
-  }
-  if (sub == "run") return RunRun(args.subspan(1));
-  return Usage();
+void AddGraph(CommandLine& cl, CLI::App& parent) {
+  CLI::App& graphs = cl.Add(
+      parent, "graph", "animation state machines: validate, print, run",
+      Usage{"posecast graph",
+            "usage: posecast graph check FILE|default [--rig PATH]\n"
+            "       posecast graph show default\n"
+            "       posecast graph run FILE|default --ticks N [--inputs F.jsonl] [--rig PATH]\n"
+            "                              [--snapshot-at K [--restore]]"});
+  constexpr const char* kFile = "a graph file (.graph.toml), or `default` (the default graph)";
+  constexpr const char* kRig =
+      "bind to this rig instead of the graph's own (a glTF file or default)";
+
+  auto check = std::make_shared<RunOptions>();
+  CLI::App& check_cmd =
+      cl.Add(graphs, "check", "validates a graph file; prints every problem",
+             Usage{"posecast graph check", "usage: posecast graph check FILE|default [--rig PATH]"},
+             [check] { return Check(check->file, check->rig); });
+  check_cmd.add_option("FILE", check->file, kFile)->required()->type_name("");
+  check_cmd.add_option("--rig", check->rig, kRig)->type_name("PATH");
+
+  auto shown = std::make_shared<std::string>();
+  CLI::App& show_cmd = cl.Add(
+      graphs, "show", "prints the default graph's TOML",
+      Usage{"posecast graph show", "usage: posecast graph show default"}, [&cl, shown] {
+        if (*shown != "default") {
+          return cl.Fail(cl.selected(), "expected default, got '" + *shown + "'");
+        }
+        std::fwrite(graph::DefaultGraphToml().data(), 1, graph::DefaultGraphToml().size(), stdout);
+        return 0;
+      });
+  show_cmd.add_option("NAME", *shown, "`default`")->required()->type_name("");
+
+  auto run = std::make_shared<RunOptions>();
+  CLI::App& run_cmd = cl.Add(
+      graphs, "run", "runs a graph for N ticks, one JSON line per tick",
+      Usage{"posecast graph run",
+            "usage: posecast graph run FILE|default --ticks N [--inputs F.jsonl] [--rig PATH]\n"
+            "                          [--snapshot-at K [--restore]]"},
+      [run] { return Run(*run); });
+  run_cmd.add_option("FILE", run->file, kFile)->required()->type_name("");
+  AddCount(run_cmd, "--ticks", &run->ticks, 0, 100000000, "ticks to run")->required();
+  run_cmd
+      .add_option("--inputs", run->inputs_path,
+                  "JSON lines: {\"tick\": T, \"set\": {...}, \"fire\": [...], "
+                  "\"target\": {...}}")
+      ->type_name("F.jsonl");
+  run_cmd.add_option("--rig", run->rig, kRig)->type_name("PATH");
+  CLI::Option* snapshot = AddCount(run_cmd, "--snapshot-at", &run->snapshot_at, 0, 100000000,
+                                   "snapshot after tick K and restore it (into the same instance)")
+                              ->type_name("K");
+  run_cmd
+      .add_flag("--restore", run->restore_fresh,
+                "restore the snapshot into a fresh instance and continue there")
+      ->needs(snapshot);
 }
 
 }  // namespace posecast::cli

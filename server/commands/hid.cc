@@ -5,9 +5,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <initializer_list>
+#include <memory>
 #include <string>
 #include <thread>
 
+#include "cli/values.h"
 #include "server/commands/commands.h"
 #include "server/input/hid_descriptor.h"
 #include "server/input/input_hub.h"
@@ -20,14 +22,6 @@ namespace {
 
 using namespace posecast::input;
 
-constexpr const char* kUsage =
-    "usage: posecast hid replay FILE [--descriptor F] [--json] [--realtime] [--protocol P]\n"
-    "       posecast hid list [--json]\n"
-    "       posecast hid monitor [SELECTOR] [--seconds N] [--pads FILE]\n"
-    "  FILE: *.hidrecord, *.events (with --descriptor), *.usbtrace.txt\n"
-    "  P: xbox360, xbox_one_gip, switch_pro (usbtrace protocol; detected when omitted)\n"
-    "  SELECTOR: VID:PID[:SERIAL], serial=S, path=P (default: the first game controller)\n";
-
 // Appends without `"literal" + std::string` (GCC 12 -Wrestrict false positive, bug 105329).
 std::string Join(std::initializer_list<std::string_view> parts) {
   std::string out;
@@ -35,33 +29,17 @@ std::string Join(std::initializer_list<std::string_view> parts) {
   return out;
 }
 
-int Usage(const char* problem) {
-  if (problem != nullptr) std::fprintf(stderr, "posecast hid: %s\n", problem);
-  std::fputs(kUsage, stderr);
-  return 2;
-}
-
-int Replay(Args args) {
+struct ReplayOptions {
   std::string file, descriptor, protocol;
   bool json = false, realtime = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string_view a = args[i];
-    if (a == "--json") {
-      json = true;
-    } else if (a == "--realtime") {
-      realtime = true;
-    } else if ((a == "--descriptor" || a == "--protocol") && i + 1 < args.size()) {
-      (a == "--descriptor" ? descriptor : protocol) = std::string(args[++i]);
-    } else if (!a.starts_with("--") && file.empty()) {
-      file = std::string(a);
-    } else {
-      return Usage(Join({"unexpected argument '", a, "'"}).c_str());
-    }
-  }
-  if (file.empty()) return Usage("replay needs a FILE");
+};
+
+int Replay(const ReplayOptions& o) {
+  const std::string& file = o.file;
+  const bool json = o.json, realtime = o.realtime;
   ReplayTrack track;
   std::string error;
-  if (!LoadReplayTrack(file, descriptor, protocol, track, error)) {
+  if (!LoadReplayTrack(file, o.descriptor, o.protocol, track, error)) {
     std::fprintf(stderr, "posecast hid replay: %s\n", error.c_str());
     return 1;
   }
@@ -130,15 +108,7 @@ std::vector<std::unique_ptr<DeviceSource>> RealSources() {
   return sources;
 }
 
-int List(Args args) {
-  bool json = false;
-  for (const std::string_view a : args) {
-    if (a == "--json") {
-      json = true;
-    } else {
-      return Usage(Join({"unexpected argument '", a, "'"}).c_str());
-    }
-  }
+int List(bool json) {
   int count = 0;
   for (auto& source : RealSources()) {
     for (const DeviceInfo& d : source->Enumerate()) {
@@ -185,24 +155,19 @@ int List(Args args) {
 
 volatile std::sig_atomic_t g_interrupted = 0;
 
-int Monitor(Args args) {
-  std::string selector_text, pads_file = DefaultPadsFile();
+struct MonitorOptions {
+  std::string selector;
+  std::string pads_file = DefaultPadsFile();
   double seconds = 0;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string_view a = args[i];
-    if (a == "--seconds" && i + 1 < args.size()) {
-      seconds = std::atof(std::string(args[++i]).c_str());
-    } else if (a == "--pads" && i + 1 < args.size()) {
-      pads_file = std::string(args[++i]);
-    } else if (!a.starts_with("--") && selector_text.empty()) {
-      selector_text = std::string(a);
-    } else {
-      return Usage(Join({"unexpected argument '", a, "'"}).c_str());
-    }
-  }
+};
+
+int Monitor(const CommandLine& cl, const CLI::App& command, const MonitorOptions& o) {
+  const std::string& selector_text = o.selector;
+  const std::string& pads_file = o.pads_file;
+  const double seconds = o.seconds;
   DeviceSelector selector;
   std::string error;
-  if (!DeviceSelector::Parse(selector_text, selector, error)) return Usage(error.c_str());
+  if (!DeviceSelector::Parse(selector_text, selector, error)) return cl.Fail(command, error);
   PadMappingSet mappings;
   if (!LoadPadMappings(pads_file, mappings, error)) {
     std::fprintf(stderr, "warning: %s (standard pad disabled)\n", error.c_str());
@@ -259,18 +224,61 @@ int Monitor(Args args) {
 
 }  // namespace
 
-int RunHid(Args args) {
-  if (args.empty()) return Usage(nullptr);
-  const std::string_view sub = args[0];
-  const Args rest = args.subspan(1);
-  if (sub == "replay") return Replay(rest);
-  if (sub == "list") return List(rest);
-  if (sub == "monitor") return Monitor(rest);
-  if (sub == "--help" || sub == "-h") {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  return Usage(Join({"unknown subcommand '", sub, "'"}).c_str());
+void AddHid(CommandLine& cl, CLI::App& parent) {
+  CLI::App& hid = cl.Add(
+      parent, "hid", "game controllers: decode recordings, list and watch devices",
+      Usage{
+          "posecast hid",
+          "usage: posecast hid replay FILE [--descriptor F] [--json] [--realtime] [--protocol P]\n"
+          "       posecast hid list [--json]\n"
+          "       posecast hid monitor [SELECTOR] [--seconds N] [--pads FILE]"});
+
+  auto replay = std::make_shared<ReplayOptions>();
+  CLI::App& replay_cmd = cl.Add(
+      hid, "replay", "decodes a recorded controller, one line per input report",
+      Usage{
+          "posecast hid replay",
+          "usage: posecast hid replay FILE [--descriptor F] [--json] [--realtime] [--protocol P]"},
+      [replay] { return Replay(*replay); });
+  replay_cmd
+      .add_option("FILE", replay->file, "*.hidrecord, *.events (with --descriptor), *.usbtrace.txt")
+      ->required()
+      ->type_name("");
+  replay_cmd
+      .add_option("--descriptor", replay->descriptor, "report descriptor (.desc.hex) for *.events")
+      ->type_name("F");
+  replay_cmd.add_flag("--json", replay->json, "one JSON object per report");
+  replay_cmd.add_flag("--realtime", replay->realtime, "paced by the recording's timestamps");
+  replay_cmd
+      .add_option("--protocol", replay->protocol,
+                  "usbtrace protocol: xbox360, xbox_one_gip, switch_pro (detected when omitted)")
+      ->type_name("P");
+
+  auto json = std::make_shared<bool>(false);
+  CLI::App& list_cmd =
+      cl.Add(hid, "list", "lists the game controllers attached (hidapi and libusb)",
+             Usage{"posecast hid list", "usage: posecast hid list [--json]"},
+             [json] { return List(*json); });
+  list_cmd.add_flag("--json", *json, "one JSON object per device");
+
+  auto monitor = std::make_shared<MonitorOptions>();
+  CLI::App& monitor_cmd =
+      cl.Add(hid, "monitor", "prints a live controller's decoded state as it changes",
+             Usage{"posecast hid monitor",
+                   "usage: posecast hid monitor [SELECTOR] [--seconds N] [--pads FILE]"},
+             [&cl, monitor] { return Monitor(cl, cl.selected(), *monitor); });
+  monitor_cmd
+      .add_option("SELECTOR", monitor->selector,
+                  "VID:PID[:SERIAL], serial=S, path=P (default: the first game controller)")
+      ->type_name("");
+  AddValue<double>(
+      monitor_cmd, "--seconds", &monitor->seconds,
+      [](const std::string& text, double* out) { return ParseNumber(text, out) && *out >= 0; },
+      "a number of seconds >= 0", "stop after N seconds (default: until Ctrl-C)")
+      ->type_name("N");
+  monitor_cmd
+      .add_option("--pads", monitor->pads_file, "pad mappings (default: server/input/pads.toml)")
+      ->type_name("FILE");
 }
 
 }  // namespace posecast::cli

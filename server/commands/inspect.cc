@@ -1,6 +1,7 @@
 // `posecast inspect FILE|default`: skins, joints, clips (durations, channels, interpolations)
 // and meshes as human-readable text on stdout. Warnings from the importer are listed last.
 #include <cstdio>
+#include <memory>
 #include <string>
 
 #include "server/commands/commands.h"
@@ -58,16 +59,10 @@ void PrintRig(const anim::import::Rig& rig) {
   }
 }
 
-}  // namespace
-
-int RunInspect(Args args) {
-  if (args.size() != 1) {
-    std::fprintf(stderr, "usage: posecast inspect FILE|default\n");
-    return 1;
-  }
+int Inspect(const std::string& file) {
   anim::import::Asset asset;
   std::string error;
-  if (!LoadAsset(args[0], &asset, &error)) {
+  if (!LoadAsset(file, &asset, &error)) {
     std::fprintf(stderr, "posecast inspect: %s\n", error.c_str());
     return 1;
   }
@@ -98,9 +93,9 @@ int RunInspect(Args args) {
                 mesh.primitives.size(), mesh.num_targets());
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
       const anim::import::Primitive& prim = mesh.primitives[p];
-      std::printf("      primitive %zu: %zu vertices, %zu indices, normals %s, %zu joint sets",
-                  p, prim.positions.size(), prim.indices.size(),
-                  prim.normals.empty() ? "no" : "yes", prim.joints.size());
+      std::printf("      primitive %zu: %zu vertices, %zu indices, normals %s, %zu joint sets", p,
+                  prim.positions.size(), prim.indices.size(), prim.normals.empty() ? "no" : "yes",
+                  prim.joints.size());
       if (!prim.positions.empty()) {
         std::printf(", bbox [%.6g %.6g %.6g] .. [%.6g %.6g %.6g]", prim.min.x, prim.min.y,
                     prim.min.z, prim.max.x, prim.max.y, prim.max.z);
@@ -113,6 +108,19 @@ int RunInspect(Args args) {
     for (const std::string& w : asset.warnings) std::printf("  %s\n", w.c_str());
   }
   return 0;
+}
+
+}  // namespace
+
+void AddInspect(CommandLine& cl, CLI::App& parent) {
+  auto file = std::make_shared<std::string>();
+  CLI::App& cmd =
+      cl.Add(parent, "inspect", "skins, joints, clips and meshes of a glTF file, as text",
+             Usage{"posecast inspect", "usage: posecast inspect FILE|default", 1},
+             [file] { return Inspect(*file); });
+  cmd.add_option("FILE", *file, "a .gltf or .glb file, or `default` (the embedded character)")
+      ->required()
+      ->type_name("");
 }
 
 }  // namespace posecast::cli

@@ -5,6 +5,7 @@
 // as a viewer, which the daemon refuses.
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <string>
 
 #include "server/commands/commands.h"
@@ -12,7 +13,7 @@
 
 namespace posecast::cli {
 
-bool ParseParamValue(std::string_view text, protocol::ParamValue* out) {
+bool ParseParamValue(const std::string& text, protocol::ParamValue* out) {
   const std::string v(text);
   if (v.empty()) return false;
   if (v == "true" || v == "false") {
@@ -23,7 +24,8 @@ bool ParseParamValue(std::string_view text, protocol::ParamValue* out) {
   auto number = [](const std::string& s, float* f) {
     char* end = nullptr;
     const double d = std::strtod(s.c_str(), &end);
-    if (end == s.c_str() || *end != '\0' || !std::isfinite(d) || std::fabs(d) > 3.0e38) return false;
+    if (end == s.c_str() || *end != '\0' || !std::isfinite(d) || std::fabs(d) > 3.0e38)
+      return false;
     *f = static_cast<float>(d);
     return true;
   };
@@ -35,8 +37,7 @@ bool ParseParamValue(std::string_view text, protocol::ParamValue* out) {
       return number(v.substr(0, comma), &out->f[0]) && number(v.substr(comma + 1), &out->f[1]);
     }
     out->type = protocol::ParamType::kVec3;
-    return v.find(',', second + 1) == std::string::npos &&
-           number(v.substr(0, comma), &out->f[0]) &&
+    return v.find(',', second + 1) == std::string::npos && number(v.substr(0, comma), &out->f[0]) &&
            number(v.substr(comma + 1, second - comma - 1), &out->f[1]) &&
            number(v.substr(second + 1), &out->f[2]);
   }
@@ -49,21 +50,29 @@ bool ParseParamValue(std::string_view text, protocol::ParamValue* out) {
   return v.size() <= protocol::kMaxNameBytes;
 }
 
-int RunSet(Args args) {
-  ControlArgs control;
-  if (!ParseControlArgs("set", args, 4, &control)) {
-    std::fprintf(stderr, "usage: posecast set HOST:PORT ENTITY PARAM VALUE --token T\n");
-    return 2;
-  }
-  protocol::ParamValue value;
-  if (!ParseParamValue(control.positional[3], &value)) {
-    std::fprintf(stderr,
-                 "posecast set: VALUE must be a number, true/false, an enum name, x,y or x,y,z\n");
-    return 2;
-  }
-  return RunControl("set", control, [&](client::Client& c, uint32_t id, std::string* error) {
-    return c.SetParameter(id, std::string(control.positional[2]), value, error);
-  });
+void AddSet(CommandLine& cl, CLI::App& parent) {
+  struct SetArgs {
+    ControlArgs control;
+    std::string param;
+    protocol::ParamValue value;
+  };
+  auto a = std::make_shared<SetArgs>();
+  CLI::App& cmd = cl.Add(
+      parent, "set", "sets an entity's graph parameter (needs the controller token)",
+      Usage{"posecast set", "usage: posecast set HOST:PORT ENTITY PARAM VALUE --token T"}, [a] {
+        return RunControl("set", a->control,
+                          [&](client::Client& c, uint32_t id, std::string* error) {
+                            return c.SetParameter(id, a->param, a->value, error);
+                          });
+      });
+  AddControlArgs(cmd, &a->control);
+  cmd.add_option("PARAM", a->param, "parameter name")->required()->type_name("");
+  AddValue<protocol::ParamValue>(cmd, "VALUE", &a->value, ParseParamValue,
+                                 "a number, true/false, an enum name, x,y or x,y,z",
+                                 "the value (typed by its spelling)")
+      ->required()
+      ->type_name("");
+  AddTokenOption(cmd, &a->control);
 }
 
 }  // namespace posecast::cli

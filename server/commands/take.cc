@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <glm/gtc/quaternion.hpp>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -21,13 +22,6 @@ namespace posecast::cli {
 namespace {
 
 using nlohmann::json;
-
-int Usage() {
-  std::fprintf(stderr,
-               "usage: posecast take export TAKE --out clip.glb [--name NAME]\n"
-               "       posecast take replay TAKE [--json]\n");
-  return 2;
-}
 
 struct Take {
   json header;
@@ -393,34 +387,39 @@ int Export(const std::string& path, const std::string& out, std::string name) {
 
 }  // namespace
 
-int RunTake(Args args) {
-  if (args.size() < 2) return Usage();
-  const std::string sub(args[0]);
-  const std::string file(args[1]);
-  if (sub == "export") {
-    std::string out, name;
-    for (size_t i = 2; i < args.size(); ++i) {
-      if (args[i] == "--out" && i + 1 < args.size())
-        out = std::string(args[++i]);
-      else if (args[i] == "--name" && i + 1 < args.size())
-        name = std::string(args[++i]);
-      else
-        return Usage();
-    }
-    if (out.empty()) return Usage();
-    return Export(file, out, name);
-  }
-  if (sub == "replay") {
-    bool as_json = false;
-    for (size_t i = 2; i < args.size(); ++i) {
-      if (args[i] == "--json")
-        as_json = true;
-      else
-        return Usage();
-    }
-    return Replay(file, as_json);
-  }
-  return Usage();
+void AddTake(CommandLine& cl, CLI::App& parent) {
+  CLI::App& takes = cl.Add(parent, "take", "recorded takes: export as a glTF clip, replay",
+                           Usage{"posecast take",
+                                 "usage: posecast take export TAKE --out clip.glb [--name NAME]\n"
+                                 "       posecast take replay TAKE [--json]"});
+  constexpr const char* kTake = "a take recorded by posecastd --take-dir (*.take)";
+
+  struct ExportOptions {
+    std::string file, out, name;
+  };
+  auto ex = std::make_shared<ExportOptions>();
+  CLI::App& export_cmd =
+      cl.Add(takes, "export", "the take's poses as one glTF animation on its rig (GLB)",
+             Usage{"posecast take export",
+                   "usage: posecast take export TAKE --out clip.glb [--name NAME]"},
+             [ex] { return Export(ex->file, ex->out, ex->name); });
+  export_cmd.add_option("TAKE", ex->file, kTake)->required()->type_name("");
+  export_cmd.add_option("--out", ex->out, "the .glb to write")->required()->type_name("clip.glb");
+  export_cmd.add_option("--name", ex->name, "the animation's name (default: the take's file name)")
+      ->type_name("NAME");
+
+  struct ReplayOptions {
+    std::string file;
+    bool json = false;
+  };
+  auto replay = std::make_shared<ReplayOptions>();
+  CLI::App& replay_cmd =
+      cl.Add(takes, "replay",
+             "re-runs the take's inputs and compares every pose hash (exit 1 on a mismatch)",
+             Usage{"posecast take replay", "usage: posecast take replay TAKE [--json]"},
+             [replay] { return Replay(replay->file, replay->json); });
+  replay_cmd.add_option("TAKE", replay->file, kTake)->required()->type_name("");
+  replay_cmd.add_flag("--json", replay->json, "one JSON line per tick on stdout");
 }
 
 }  // namespace posecast::cli

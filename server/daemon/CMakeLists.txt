@@ -15,5 +15,5 @@ target_link_libraries(posecast_daemon
 
 add_executable(posecastd "${CMAKE_CURRENT_SOURCE_DIR}/../posecastd_main.cc")
 posecast_defaults(posecastd)
-target_link_libraries(posecastd PRIVATE posecast_daemon)
+target_link_libraries(posecastd PRIVATE posecast_daemon posecast::cli)
 set_target_properties(posecastd PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/server)

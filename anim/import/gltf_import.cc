@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <glm/gtc/quaternion.hpp>
 #include <iterator>
 #include <map>
+#include <set>
 
 #include "anim/import/gltf_accessor.h"
 #include "anim/import/gltf_document.h"
@@ -59,6 +61,7 @@ struct Importer {
   std::vector<Mesh> meshes;
   std::vector<Animation> animations;
   std::vector<std::string>* warnings = nullptr;
+  std::set<int> warned_rotations;  // accessors already reported as not unit length
   std::string error;
 
   bool Fail(const std::string& message) {
@@ -264,6 +267,7 @@ struct Importer {
         Interpolation interpolation = Interpolation::kLinear;
         std::vector<float> times;
         Accessor output;
+        int output_index = -1;  // accessors[] index, named in warnings
       };
       std::vector<Sampler> decoded(samplers->size());
       for (size_t s = 0; s < samplers->size(); ++s) {
@@ -280,6 +284,7 @@ struct Importer {
           return false;
         }
         Sampler& d = decoded[s];
+        d.output_index = output;
         if (!ParseInterpolation(interpolation, &d.interpolation)) {
           return Fail(spath + ".interpolation: unknown interpolation '" + interpolation + "'");
         }
@@ -370,7 +375,8 @@ struct Importer {
         channel.times = d.times;
         channel.values.assign(d.output.values.begin(), d.output.values.end());
         if (channel.path == TrackPath::kRotation) {
-          bool renormalised = false;
+          uint64_t off_keys = 0, worst_key = 0;
+          double worst = 0.0;  // largest | |q| - 1 |
           const size_t stride = d.interpolation == Interpolation::kCubicSpline ? 3 : 1;
           for (size_t k = 0; k < keys; ++k) {
             // Only values are unit quaternions; cubic-spline tangents are not.
@@ -381,11 +387,23 @@ struct Importer {
               return Fail(spath + ".output: rotation key " + std::to_string(k) +
                           " is a zero-length quaternion");
             }
-            if (std::fabs(len - 1.0) > kUnitTolerance) renormalised = true;
+            if (std::fabs(len - 1.0) > kUnitTolerance) {
+              ++off_keys;
+              if (std::fabs(len - 1.0) > worst) {
+                worst = std::fabs(len - 1.0);
+                worst_key = k;
+              }
+            }
             for (int i = 0; i < 4; ++i) q[i] = static_cast<float>(q[i] / len);
           }
-          if (renormalised) {
-            warnings->push_back(spath + ".output: rotation keys not unit length (renormalised)");
+          // One line per accessor, however many samplers or channels share it.
+          if (off_keys > 0 && warned_rotations.insert(d.output_index).second) {
+            char worst_text[32];
+            std::snprintf(worst_text, sizeof worst_text, "%.6g", worst);
+            warnings->push_back(spath + ".output: accessors[" + std::to_string(d.output_index) +
+                                "]: " + std::to_string(off_keys) + " of " + std::to_string(keys) +
+                                " rotation keys not unit length (|q| off by up to " + worst_text +
+                                " at key " + std::to_string(worst_key) + "; renormalised)");
           }
         }
         if (first || channel.times.front() < out.start) out.start = channel.times.front();

@@ -277,6 +277,7 @@ int Eval(const EvalOptions& o) {
   Asset asset;
   std::string error;
   if (!LoadAsset(o.file, &asset, &error)) return Fail(error);
+  PrintImportWarnings("posecast eval", asset);
   if (asset.skins.empty()) {
     if (o.skin.has_value()) return Fail(asset.name + ": --skin given but the file has no skins");
     if (o.vertices)

@@ -1,5 +1,6 @@
 // `posecast inspect FILE|default`: skins, joints, clips (durations, channels, interpolations)
-// and meshes as human-readable text on stdout. Warnings from the importer are listed last.
+// and meshes as human-readable text on stdout. Warnings from the importer are listed last, and
+// also go to stderr (one line each) like every command that imports.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -66,6 +67,7 @@ int Inspect(const std::string& file) {
     std::fprintf(stderr, "posecast inspect: %s\n", error.c_str());
     return 1;
   }
+  PrintImportWarnings("posecast inspect", asset);
   const anim::import::Rig& nodes = asset.nodes;
   std::printf("%s: %d nodes, %zu skins, %zu animations, %zu meshes\n", asset.name.c_str(),
               asset.num_nodes, asset.skins.size(), nodes.clips.size(), asset.meshes.size());

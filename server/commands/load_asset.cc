@@ -1,5 +1,7 @@
 #include "server/commands/load_asset.h"
 
+#include <cstdio>
+
 #if __has_include("anim/default_rig/default_character.h")
 #include "anim/default_rig/default_character.h"
 #define POSECAST_HAS_DEFAULT_RIG 1
@@ -20,6 +22,17 @@ bool LoadAsset(std::string_view file_or_default, anim::import::Asset* asset, std
 #endif
   }
   return anim::import::ImportFile(std::filesystem::path(file_or_default), asset, error);
+}
+
+}  // namespace posecast::cli
+
+namespace posecast::cli {
+
+void PrintImportWarnings(std::string_view label, const anim::import::Asset& asset) {
+  for (const std::string& w : asset.warnings) {
+    std::fprintf(stderr, "%.*s: warning: %s: %s\n", static_cast<int>(label.size()), label.data(),
+                 asset.name.c_str(), w.c_str());
+  }
 }
 
 }  // namespace posecast::cli

@@ -223,6 +223,10 @@ bool Engine::AddRig(const RigConfig& config, std::string* error) {
   }
   std::shared_ptr<const LoadedRig> rig = LoadRigAsset(config.name, config.path, error);
   if (rig == nullptr) return false;
+  for (const std::string& w : rig->warnings) {
+    Log("posecastd: warn rig_import rig=%s file=%s problem=\"%s\"", rig->name.c_str(),
+        rig->source.c_str(), w.c_str());
+  }
   rigs_.push_back(std::move(rig));
   PublishCatalogLocked(catalog()->entities);
   return true;

@@ -49,6 +49,7 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
     if (!anim::import::ImportFile(source, &asset, error)) return nullptr;
   }
   loaded->hash = protocol::Sha256(loaded->bytes);
+  loaded->warnings = asset.warnings;
   if (asset.skins.empty()) {
     *error = name + ": the asset has no skin (posecastd streams skinning palettes)";
     return nullptr;

@@ -25,6 +25,7 @@ struct LoadedRig {
   protocol::RigCodec codec;          // finalized
   std::vector<std::string> joint_names;  // palette order
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
+  std::vector<std::string> warnings;  // the importer's, one line each (logged when loaded)
 };
 
 // Loads "default" (the embedded character) or a glTF/GLB file. The first skin is used; a file

@@ -1,5 +1,6 @@
 // `posecast eval` as tools outside the project use it: runs the built binary on the shared
-// assets and checks the JSON on stdout (one object), the exit status and stderr.
+// assets and checks the JSON on stdout (one object), the exit status and stderr (only import
+// warnings on success).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -8,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -60,10 +62,15 @@ RunResult Eval(const std::vector<std::string>& args) {
 
 std::string Asset(const char* name) { return (SharedDir() / "assets" / name).string(); }
 
-Json EvalJson(const std::vector<std::string>& args) {
+// Success: one JSON object on stdout; stderr holds nothing but import warnings (into *warnings).
+Json EvalJson(const std::vector<std::string>& args, std::string* warnings = nullptr) {
   const RunResult r = Eval(args);
   EXPECT_EQ(r.status, 0) << r.err;
-  EXPECT_TRUE(r.err.empty()) << r.err;
+  std::istringstream lines(r.err);
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("posecast eval: warning: ", 0), 0u) << r.err;
+  }
+  if (warnings != nullptr) *warnings = r.err;
   Json j = Json::parse(r.out, nullptr, false);
   EXPECT_TRUE(j.is_object()) << r.out.substr(0, 200);
   return j;
@@ -157,8 +164,14 @@ TEST(EvalCli, TimesWithEqualsSignAndLeadingMinus) {
 
 TEST(EvalCli, CesiumManVerticesAndSkinOrder) {
   POSECAST_REQUIRE_SHARED("assets");
+  std::string warnings;
   const Json out = EvalJson({Asset("cesium_man.gltf"), "--clip", "0", "--times", "0.5,1.25",
-                             "--vertices", "--skin", "0"});
+                             "--vertices", "--skin", "0"},
+                            &warnings);
+  // The file's weights do not all sum to 1; eval says so on stderr and goes on.
+  EXPECT_EQ(warnings,
+            "posecast eval: warning: cesium_man.gltf: meshes[0].primitives[0].attributes: 210 "
+            "vertices have weights not summing to 1 (renormalised)\n");
   ASSERT_EQ(out["joints"].size(), 19u);
   EXPECT_EQ(out["joints"][0], "#2");
   EXPECT_EQ(out["joints"][1], "#11");

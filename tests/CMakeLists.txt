@@ -48,4 +48,5 @@ endif()
 if(POSECAST_BUILD_TESTS AND NOT POSECAST_FUZZ)
   add_test(NAME layering COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/check_layering.sh"
            "${PROJECT_SOURCE_DIR}")
+  add_test(NAME layering_rules COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/check_layering_test.sh")
 endif()

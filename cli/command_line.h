@@ -33,6 +33,8 @@ class CommandLine {
   // `description` is shown by --help under the synopsis (may be empty); `action` runs when no
   // subcommand is selected (none: a subcommand is required).
   CommandLine(std::string name, std::string description, Usage usage, Action action = {});
+  CommandLine(const CommandLine&) = delete;  // the help formatter points back at it
+  CommandLine& operator=(const CommandLine&) = delete;
 
   CLI::App& app() { return app_; }
 

@@ -26,6 +26,7 @@ struct LoadedRig {
   protocol::RigCodec codec;          // finalized
   std::vector<std::string> joint_names;  // palette order
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
+  std::vector<std::string> warnings;  // the importer's, one line each (logged when loaded)
 };
 
 // What the stream needs of an imported asset's first skin, built as every daemon builds it:
@@ -47,7 +48,5 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
 
 // world(meshNode) from a local pose (one Transform per slot); identity without a mesh slot.
 glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local);
-
-std::string HashHex(const protocol::ContentHash& hash);
 
 }  // namespace posecast::daemon

@@ -7,32 +7,6 @@ namespace posecast::protocol {
 BlockCache::BlockCache(size_t entries, size_t max_block_bytes)
     : entries_(entries), bytes_(entries * max_block_bytes), max_block_bytes_(max_block_bytes) {}
 
-BlockCache::BlockCache(BlockCache&& other) noexcept
-    : entries_(std::move(other.entries_)),
-      bytes_(std::move(other.bytes_)),
-      max_block_bytes_(other.max_block_bytes_),
-      next_(other.next_),
-      hits_(other.hits()),
-      misses_(other.misses()) {}
-
-BlockCache& BlockCache::operator=(BlockCache&& other) noexcept {
-  entries_ = std::move(other.entries_);
-  bytes_ = std::move(other.bytes_);
-  max_block_bytes_ = other.max_block_bytes_;
-  next_ = other.next_;
-  hits_.store(other.hits(), std::memory_order_relaxed);
-  misses_.store(other.misses(), std::memory_order_relaxed);
-  return *this;
-}
-
-void BlockCache::Lock() {
-  // Test and test-and-set: the critical sections are a table scan and one block copy.
-  while (lock_.exchange(true, std::memory_order_acquire)) {
-    while (lock_.load(std::memory_order_relaxed)) {
-    }
-  }
-}
-
 WireError BlockCache::Write(const RigCodec& rig, uint32_t entity_id, const QuantizedPose& current,
                             Baselines baselines, const BlockKey& key, std::span<uint8_t> out,
                             size_t& written) {
@@ -46,12 +20,12 @@ WireError BlockCache::Write(const RigCodec& rig, uint32_t entity_id, const Quant
     }
     std::memcpy(out.data(), bytes_.data() + i * max_block_bytes_, entry.size);
     written = entry.size;
+    ++hits_;
     Unlock();
-    hits_.fetch_add(1, std::memory_order_relaxed);
     return WireError::kNone;
   }
+  ++misses_;
   Unlock();
-  misses_.fetch_add(1, std::memory_order_relaxed);
   const WireError err = WriteCompactBlock(rig, entity_id, current, baselines, {}, out, written);
   if (err != WireError::kNone || entries_.empty() || written > max_block_bytes_) return err;
   Lock();

@@ -3,12 +3,12 @@
 // coder (the sender's hottest code with many receivers) runs once per distinct baseline pair
 // instead of once per receiver. Sized once; Write never allocates.
 //
-// Senders of different receivers may call Write concurrently (the daemon encodes receivers on
-// its worker pool): a short spin lock guards only the entry table and the copies; encoding runs
-// outside it, so two threads may both encode a block neither found (same bytes, one is kept).
+// protocol/ owns no threads, so the cache is single-threaded unless its owner hands it a lock
+// (SetLock): the daemon encodes receivers on its worker pool and passes a spin lock. The lock
+// guards only the entry table and the copies; encoding runs outside it, so two threads may both
+// encode a block neither found (same bytes, one is kept).
 #pragma once
 
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -27,14 +27,22 @@ struct BlockKey {
   bool operator==(const BlockKey&) const = default;
 };
 
+// What a cache shared between threads locks around its table (BasicLockable).
+class CacheLock {
+ public:
+  virtual ~CacheLock() = default;
+  virtual void lock() = 0;
+  virtual void unlock() = 0;
+};
+
 class BlockCache {
  public:
   BlockCache() = default;
   // `entries` distinct blocks per tick, each at most `max_block_bytes` (larger ones are encoded
   // every time, not kept).
   BlockCache(size_t entries, size_t max_block_bytes);
-  BlockCache(BlockCache&& other) noexcept;
-  BlockCache& operator=(BlockCache&& other) noexcept;
+  // `lock` (not owned; null: single-threaded) must outlive the cache's use.
+  void SetLock(CacheLock* lock) { lock_ = lock; }
 
   // The whole-entity compact block (PROTOCOL.md §7) for `key`: copied from the cache when an
   // earlier receiver needed it this tick, else encoded into `out` and kept. Same results as
@@ -43,8 +51,9 @@ class BlockCache {
                   Baselines baselines, const BlockKey& key, std::span<uint8_t> out,
                   size_t& written);
 
-  uint64_t hits() const { return hits_.load(std::memory_order_relaxed); }
-  uint64_t misses() const { return misses_.load(std::memory_order_relaxed); }
+  // Read them only while no thread writes (after the tick's encode pass).
+  uint64_t hits() const { return hits_; }
+  uint64_t misses() const { return misses_; }
 
  private:
   struct Entry {
@@ -52,15 +61,19 @@ class BlockCache {
     uint32_t size = 0;
     bool valid = false;
   };
-  void Lock();
-  void Unlock() { lock_.store(false, std::memory_order_release); }
+  void Lock() {
+    if (lock_ != nullptr) lock_->lock();
+  }
+  void Unlock() {
+    if (lock_ != nullptr) lock_->unlock();
+  }
 
   std::vector<Entry> entries_;
   std::vector<uint8_t> bytes_;  // entries_.size() * max_block_bytes_
   size_t max_block_bytes_ = 0;
   size_t next_ = 0;  // round-robin victim
-  std::atomic<bool> lock_{false};
-  std::atomic<uint64_t> hits_{0}, misses_{0};
+  CacheLock* lock_ = nullptr;
+  uint64_t hits_ = 0, misses_ = 0;  // counted under the lock
 };
 
 }  // namespace posecast::protocol

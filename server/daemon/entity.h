@@ -22,12 +22,33 @@
 
 namespace posecast::daemon {
 
+// Test and test-and-set: the block cache's critical sections are a table scan and one copy.
+class SpinLock final : public protocol::CacheLock {
+ public:
+  void lock() override {
+    while (held_.exchange(true, std::memory_order_acquire)) {
+      while (held_.load(std::memory_order_relaxed)) {
+      }
+    }
+  }
+  void unlock() override { held_.store(false, std::memory_order_release); }
+
+ private:
+  std::atomic<bool> held_{false};
+};
+
 // The sending side of an entity's stream (protocol/stream_sender.h) with its quantiser scratch.
+// Subscribers are encoded on several workers, so the source's block cache takes a lock.
 struct EntityStream {
   explicit EntityStream(const LoadedRig& rig, uint32_t entity_id)
-      : source(rig.codec, entity_id), scratch(static_cast<size_t>(rig.codec.num_joints())) {}
+      : source(rig.codec, entity_id), scratch(static_cast<size_t>(rig.codec.num_joints())) {
+    source.cache().SetLock(&cache_lock);
+  }
+  EntityStream(const EntityStream&) = delete;
+  EntityStream& operator=(const EntityStream&) = delete;
   protocol::StreamSource source;
   std::vector<glm::mat4> scratch;
+  SpinLock cache_lock;
 };
 
 struct Entity {

@@ -40,14 +40,36 @@ struct PoseInput {
 };
 
 // Quantises `in` into `out` (closed loop: each joint relative to its parent as the decoder will
-// reconstruct it) and checks every joint against the rig's tolerance. `previous` (the same
-// entity's previous quantised pose, or null) only steers the choice of dropped quaternion
-// component to avoid needless switches. Returns kNotRepresentable when some joint would exceed
-// the bound (shear, non-finite input, out-of-range translation): send that frame raw instead.
+// reconstruct it) and checks every joint, as the decoder rebuilds it, against the rig's
+// tolerance. `previous` (the same entity's previous quantised pose, or null) steers the choice of
+// dropped quaternion component (fewer switches) and lets translation and scale keep last tick's
+// integers while they meet the bound. Returns kNotRepresentable when some joint would exceed the
+// bound (shear, non-finite input, out-of-range translation): send that frame raw instead.
 // joint_mesh is caller scratch (num_joints entries) that receives X'_j, the mesh-space joint
 // matrices the receiver will rebuild.
 WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const QuantizedPose* previous,
                        std::span<glm::mat4> joint_mesh, QuantizedPose& out);
+
+// One entity's share of QuantizePoses: QuantizePose's arguments and its result.
+struct PoseJob {
+  PoseInput in;
+  const QuantizedPose* previous = nullptr;
+  std::span<glm::mat4> joint_mesh;  // scratch, num_joints entries
+  QuantizedPose* out = nullptr;
+  WireError result = WireError::kNone;
+};
+
+// QuantizePose for several entities of one rig at once, with the same results, bit for bit, as
+// one call each. The kernel computes 4 (SSE2) or 8 (AVX2) (entity, joint) pairs per SIMD step; one
+// entity fills them only with siblings of one FK level, so a batch of entities of the same rig
+// costs less per joint than one entity at a time. Jobs must not share out or joint_mesh, and no
+// job's previous may be another's out. The instruction set is the best the processor has (AVX2,
+// else SSE2) unless `isa` names one (kAvx2 without AVX2 runs SSE2); results are bit-identical
+// across them (tests/protocol/quantize_test.cc).
+enum class QuantizeIsa : uint8_t { kBest, kSse2, kAvx2 };
+bool QuantizeIsaSupported(QuantizeIsa isa);
+void QuantizePoses(const RigCodec& rig, std::span<PoseJob> jobs,
+                   QuantizeIsa isa = QuantizeIsa::kBest);
 
 // Rebuilds what a receiver shows from a quantised pose: palette M'_j = X'_j * inverseBind_j and
 // the mesh-space joint matrices X'_j (caller scratch). Both spans hold num_joints entries.

@@ -5,6 +5,7 @@
 //               also max_error_of_bound = max skinned-vertex error / (1e-4 * H)).
 //   BM_Encode:  ns per joint to quantise (compact) + write one block against two baselines.
 //   BM_QuantizePose / BM_WriteCompactBlock: the per-entity and per-client halves of BM_Encode.
+//   BM_QuantizePoses: ns per (entity, joint) to quantise a batch of 1, 4, 8, 16 entities of a rig.
 //   BM_Decode:  ns per joint to decode that block + rebuild the palette.
 //   BM_SealDatagram / BM_CheckDatagram: the datagram checksum (PROTOCOL.md §8) per datagram of
 //               64, 400 and 1200 bytes, sender and receiver side (counter ns_per_datagram).
@@ -185,6 +186,64 @@ void BM_QuantizePose(benchmark::State& state) {
 }
 BENCHMARK(BM_QuantizePose)->DenseRange(0, 2);
 
+// QuantizePoses over a batch of entities of one rig (each its own pose: the same clip at
+// different times, each against its previous tick): what a daemon pays per (entity, joint) when
+// it quantises its entities of a rig together. range(1) = batch size.
+void BM_QuantizePoses(benchmark::State& state) {
+  AssetRig* rig = Rig(static_cast<int>(state.range(0)));
+  if (rig == nullptr) {
+    state.SkipWithError("asset missing");
+    return;
+  }
+  const RigCodec& codec = rig->codec();
+  const int batch = static_cast<int>(state.range(1));
+  int clip = 0;
+  while (clip + 1 < static_cast<int>(rig->clips().size()) && rig->clips()[clip].tracks.empty()) {
+    ++clip;
+  }
+  const double duration = std::max(1e-3f, rig->clips()[clip].duration());
+  struct Entity {
+    std::vector<glm::mat4> palette, scratch;
+    std::vector<float> morphs;
+    QuantizedPose previous, current;
+  };
+  std::vector<Entity> entities(static_cast<size_t>(batch));
+  std::vector<PoseJob> jobs(static_cast<size_t>(batch));
+  for (int e = 0; e < batch; ++e) {
+    Entity& x = entities[static_cast<size_t>(e)];
+    x.scratch.resize(static_cast<size_t>(codec.num_joints()));
+    x.previous.Resize(codec);
+    x.current.Resize(codec);
+    const double t = std::fmod(0.37 * e + 1.0, duration);
+    rig->Palette(clip, t - 1.0 / 60.0, x.palette);
+    rig->MorphWeights(x.morphs);
+    PoseInput in;
+    in.palette = x.palette;
+    in.morph_weights = x.morphs;
+    QuantizePose(codec, in, nullptr, x.scratch, x.previous);
+    rig->Palette(clip, t, x.palette);
+    PoseJob& job = jobs[static_cast<size_t>(e)];
+    job.in.tick = 100;
+    job.in.palette = x.palette;
+    job.in.morph_weights = x.morphs;
+    job.previous = &x.previous;
+    job.joint_mesh = x.scratch;
+    job.out = &x.current;
+  }
+  for (auto _ : state) {
+    QuantizePoses(codec, jobs);
+    benchmark::DoNotOptimize(jobs.data());
+  }
+  for (const PoseJob& job : jobs) {
+    if (job.result != WireError::kNone) state.SkipWithError("pose not representable");
+  }
+  state.counters["ns_per_joint"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * batch * codec.num_joints(),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.SetLabel(std::string(kAssets[state.range(0)]) + " x" + std::to_string(batch));
+}
+BENCHMARK(BM_QuantizePoses)->ArgsProduct({{0, 1, 2}, {1, 4, 8, 16}});
+
 void BM_WriteCompactBlock(benchmark::State& state) {
   CodecCase c;
   if (!c.Prepare(static_cast<int>(state.range(0)))) {
@@ -261,8 +320,9 @@ void BM_SealDatagram(benchmark::State& state) {
     benchmark::DoNotOptimize(SealDatagram(h, d));
     benchmark::ClobberMemory();
   }
-  state.counters["ns_per_datagram"] = benchmark::Counter(
-      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_datagram"] =
+      benchmark::Counter(static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_SealDatagram)->Arg(64)->Arg(400)->Arg(1200);
 
@@ -275,8 +335,9 @@ void BM_CheckDatagram(benchmark::State& state) {
     benchmark::DoNotOptimize(ReadDatagram(d, h, payload));
     benchmark::ClobberMemory();
   }
-  state.counters["ns_per_datagram"] = benchmark::Counter(
-      static_cast<double>(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_datagram"] =
+      benchmark::Counter(static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_CheckDatagram)->Arg(64)->Arg(400)->Arg(1200);
 

@@ -4,4 +4,7 @@ if(TARGET posecast_anim_import AND TARGET posecast_default_rig)
   posecast_add_test(protocol_asset_codec_test
     SOURCES ${CMAKE_CURRENT_LIST_DIR}/asset_codec_test.cc
     LIBS posecast_protocol posecast_anim_import posecast_default_rig posecast::anim)
+  posecast_add_test(protocol_quantize_test
+    SOURCES ${CMAKE_CURRENT_LIST_DIR}/quantize_test.cc
+    LIBS posecast_protocol posecast_anim_import posecast_default_rig posecast::anim)
 endif()

@@ -134,23 +134,34 @@ WireError DecodeRawBlock(const RigCodec& rig, const BlockHeader& header,
                          std::span<glm::mat4> palette, glm::mat4& model,
                          std::span<float> morph_weights);
 
-// Fixed ring of quantised poses by tick: the receiver's store of decoded frames (baselines), or
-// a daemon's per-entity history. Capacity fixed at construction (one allocation).
+// Quantised poses by tick: the receiver's store of decoded frames (baselines), or a daemon's
+// per-entity history. Capacity fixed at construction (one allocation); Find and Insert take
+// constant time (a hash index by tick; eviction in age order).
 class PoseHistory {
  public:
   PoseHistory() = default;
   PoseHistory(const RigCodec& rig, int capacity);
   // Null when no pose with that tick is held.
   const QuantizedPose* Find(uint32_t tick) const;
-  // Slot to overwrite with the pose of `tick`: the same tick's slot, an empty one, or the oldest.
-  // Null when full and `tick` is older than everything held (it would be evicted at once).
-  // The slot is marked as holding `tick` at once: call it only with a fully decoded pose ready.
+  // Slot to overwrite with the pose of `tick`: the same tick's slot, an empty one, or the oldest
+  // (ticks compare wrap-safely). Null when full and `tick` is older than everything held (it
+  // would be evicted at once), or for a default-constructed history. The slot is marked as
+  // holding `tick` at once: call it only with a fully decoded pose ready.
   QuantizedPose* Insert(uint32_t tick);
   int capacity() const { return static_cast<int>(slots_.size()); }
 
  private:
+  static constexpr int32_t kEmpty = -1;
+  size_t Home(uint32_t tick) const;
+  int Lookup(uint32_t tick) const;
+  void Unindex(uint32_t tick);
+
   std::vector<QuantizedPose> slots_;
-  std::vector<uint8_t> used_;
+  std::vector<uint32_t> ticks_;  // per slot: the tick it holds
+  std::vector<int32_t> by_age_;  // ring of held slots, oldest first from oldest_
+  std::vector<int32_t> index_;   // open addressing (linear probing) by tick: slot or kEmpty
+  size_t oldest_ = 0, count_ = 0;
+  int shift_bits_ = 0;
 };
 
 // Server side, per (client, entity): which of the last kWindow sent ticks were acknowledged,

@@ -170,16 +170,30 @@ void QuantizeStep(const StepContext& ctx, const Pair* pairs, int count) {
   char* out[kLanes];
   // Batches fill a step with one joint of several jobs: the rig's part is the same in every lane.
   const bool uniform = pairs[0].joint == pairs[count - 1].joint;
-  for (int l = 0; l < kLanes; ++l) {
-    const Pair& pair = pairs[l < count ? l : 0];
-    const JobLanes& job = ctx.jobs[pair.job];
-    const int j = pair.joint;
+  if (uniform) {
+    const int j = pairs[0].joint;
     const int p = rig.parents[j];
-    palette[l] = &job.palette[j][0][0];
-    parent_mesh[l] = p >= 0 ? &job.mesh[p][0][0] : &kIdentity[0][0];
-    mesh[l] = &job.mesh[j][0][0];
-    out[l] = reinterpret_cast<char*>(job.out + j);
-    last[l] = reinterpret_cast<const char*>(job.last + j);
+    for (int l = 0; l < kLanes; ++l) {
+      const JobLanes& job = ctx.jobs[pairs[l < count ? l : 0].job];
+      palette[l] = &job.palette[j][0][0];
+      parent_mesh[l] = &job.mesh[p < 0 ? 0 : p][0][0];  // a root's parent is the identity
+      mesh[l] = &job.mesh[j][0][0];
+      out[l] = reinterpret_cast<char*>(job.out + j);
+      last[l] = reinterpret_cast<const char*>(job.last + j);
+    }
+    if (p < 0) std::fill(parent_mesh, parent_mesh + kLanes, &kIdentity[0][0]);
+  } else {
+    for (int l = 0; l < kLanes; ++l) {
+      const Pair& pair = pairs[l < count ? l : 0];
+      const JobLanes& job = ctx.jobs[pair.job];
+      const int j = pair.joint;
+      const int p = rig.parents[j];
+      palette[l] = &job.palette[j][0][0];
+      parent_mesh[l] = p >= 0 ? &job.mesh[p][0][0] : &kIdentity[0][0];
+      mesh[l] = &job.mesh[j][0][0];
+      out[l] = reinterpret_cast<char*>(job.out + j);
+      last[l] = reinterpret_cast<const char*>(job.last + j);
+    }
   }
   Mat bind_lanes;
   F joint_constants[4];

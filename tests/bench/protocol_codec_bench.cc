@@ -5,8 +5,10 @@
 //               also max_error_of_bound = max skinned-vertex error / (1e-4 * H)).
 //   BM_Encode:  ns per joint to quantise (compact) + write one block against two baselines.
 //   BM_QuantizePose / BM_WriteCompactBlock: the per-entity and per-client halves of BM_Encode.
-//   BM_QuantizePoses: ns per (entity, joint) to quantise a batch of 1, 4, 8, 16 entities of a rig.
+//   BM_QuantizePoses: ns per (entity, joint) to quantise a batch of 1, 4, 8, 16 entities of a rig
+//               (range 2: instruction set, 0 the best available, 1 SSE2, 2 AVX2).
 //   BM_Decode:  ns per joint to decode that block + rebuild the palette.
+//   BM_PoseHistory: one insert and three finds in a 32- or 64-pose history (counter ns_per_tick).
 //   BM_SealDatagram / BM_CheckDatagram: the datagram checksum (PROTOCOL.md §8) per datagram of
 //               64, 400 and 1200 bytes, sender and receiver side (counter ns_per_datagram).
 #include <benchmark/benchmark.h>
@@ -21,6 +23,7 @@
 #include "protocol/datagram.h"
 #include "tests/protocol/asset_rig.h"
 #include "tests/protocol/stream_sim.h"
+#include "tests/protocol/synthetic_rig.h"
 
 namespace {
 
@@ -230,8 +233,13 @@ void BM_QuantizePoses(benchmark::State& state) {
     job.joint_mesh = x.scratch;
     job.out = &x.current;
   }
+  const QuantizeIsa isa = static_cast<QuantizeIsa>(state.range(2));
+  if (!QuantizeIsaSupported(isa)) {
+    state.SkipWithError("instruction set not supported here");
+    return;
+  }
   for (auto _ : state) {
-    QuantizePoses(codec, jobs);
+    QuantizePoses(codec, jobs, isa);
     benchmark::DoNotOptimize(jobs.data());
   }
   for (const PoseJob& job : jobs) {
@@ -240,9 +248,12 @@ void BM_QuantizePoses(benchmark::State& state) {
   state.counters["ns_per_joint"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * batch * codec.num_joints(),
                          benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.SetLabel(std::string(kAssets[state.range(0)]) + " x" + std::to_string(batch));
+  static const char* const kIsa[] = {"", " sse2", " avx2"};
+  state.SetLabel(std::string(kAssets[state.range(0)]) + " x" + std::to_string(batch) +
+                 kIsa[state.range(2)]);
 }
-BENCHMARK(BM_QuantizePoses)->ArgsProduct({{0, 1, 2}, {1, 4, 8, 16}});
+BENCHMARK(BM_QuantizePoses)->ArgsProduct({{0, 1, 2}, {1, 4, 8, 16}, {0}});
+BENCHMARK(BM_QuantizePoses)->ArgsProduct({{1}, {1, 8, 16}, {1, 2}});
 
 void BM_WriteCompactBlock(benchmark::State& state) {
   CodecCase c;
@@ -310,6 +321,29 @@ void BM_RawRoundTrip(benchmark::State& state) {
   state.SetLabel(kAssets[state.range(0)]);
 }
 BENCHMARK(BM_RawRoundTrip)->DenseRange(0, 2);
+
+// A daemon's per-entity history (64 poses) as the tick uses it: insert this tick's pose, look up
+// the previous tick and a subscriber's two baselines (ns per tick: one insert, three finds).
+void BM_PoseHistory(benchmark::State& state) {
+  const testing::SyntheticRig* rig = nullptr;
+  static const testing::SyntheticRig synthetic = testing::MakeSyntheticRig();
+  rig = &synthetic;
+  PoseHistory history(rig->codec, static_cast<int>(state.range(0)));
+  uint32_t tick = 1000;
+  for (int i = 0; i < state.range(0); ++i) history.Insert(tick++);
+  for (auto _ : state) {
+    QuantizedPose* slot = history.Insert(tick);
+    benchmark::DoNotOptimize(slot);
+    benchmark::DoNotOptimize(history.Find(tick - 1));
+    benchmark::DoNotOptimize(history.Find(tick - 3));
+    benchmark::DoNotOptimize(history.Find(tick - 4));
+    ++tick;
+  }
+  state.counters["ns_per_tick"] =
+      benchmark::Counter(static_cast<double>(state.iterations()),
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_PoseHistory)->Arg(32)->Arg(64);
 
 // The checksum runs once per datagram on the daemon's network thread (never on the tick).
 void BM_SealDatagram(benchmark::State& state) {

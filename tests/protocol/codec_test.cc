@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <random>
 #include <vector>
 
 #include "protocol/frame.h"
@@ -329,6 +330,86 @@ TEST(PoseHistory, EvictsOldestAndRefusesStale) {
   EXPECT_EQ(h.Find(10), nullptr);
   EXPECT_NE(h.Find(11), nullptr);
   EXPECT_NE(h.Find(13), nullptr);
+}
+
+TEST(PoseHistory, EvictsTheOldestTickNotTheOldestInsertAndKeepsSparseTicks) {
+  Fixture f;
+  PoseHistory h(f.rig.codec, 3);
+  // Reordered arrival: 12 arrives before 10; the oldest tick (10) goes first.
+  for (uint32_t tick : {11u, 12u, 10u}) ASSERT_NE(h.Insert(tick), nullptr);
+  ASSERT_NE(h.Insert(14), nullptr);
+  EXPECT_EQ(h.Find(10), nullptr);
+  EXPECT_NE(h.Find(11), nullptr);
+  EXPECT_NE(h.Find(12), nullptr);
+  // Every 4th tick (a rate divisor): the last three frames stay, however far apart.
+  PoseHistory sparse(f.rig.codec, 3);
+  for (uint32_t tick = 100; tick <= 140; tick += 4) ASSERT_NE(sparse.Insert(tick), nullptr);
+  EXPECT_NE(sparse.Find(132), nullptr);
+  EXPECT_NE(sparse.Find(136), nullptr);
+  EXPECT_NE(sparse.Find(140), nullptr);
+  EXPECT_EQ(sparse.Find(128), nullptr);
+  // The same tick again is the same slot.
+  EXPECT_EQ(sparse.Insert(136), sparse.Find(136));
+  // A default-constructed history holds nothing and takes nothing.
+  PoseHistory none;
+  EXPECT_EQ(none.Insert(1), nullptr);
+  EXPECT_EQ(none.Find(1), nullptr);
+}
+
+// Against a model of the documented rule (the held ticks; evict the oldest; refuse older than
+// all when full) over long random sequences: in order, reordered, duplicated, sparse, jumping,
+// and across the 32-bit wrap.
+TEST(PoseHistory, MatchesTheDocumentedRuleOnRandomSequences) {
+  Fixture f;
+  std::mt19937 rng(7);
+  for (int capacity : {1, 2, 5, 32, 64}) {
+    for (uint32_t start : {0u, 1000u, 0xFFFFFF00u}) {
+      PoseHistory h(f.rig.codec, capacity);
+      std::vector<uint32_t> held;  // the model
+      auto older = [](uint32_t a, uint32_t b) { return static_cast<int32_t>(a - b) < 0; };
+      uint32_t next = start;
+      for (int op = 0; op < 4000; ++op) {
+        const uint32_t r = rng() % 100;
+        uint32_t tick = next;
+        if (r < 60) {
+          next += 1 + (r < 10 ? rng() % 4 : 0);  // mostly consecutive, sometimes strided
+        } else if (r < 85) {
+          tick = next - 1 - rng() % 8;  // late or duplicate
+        } else if (r < 88) {
+          next += 1000 + rng() % 100000;  // a jump
+          tick = next;
+        }
+        // Model.
+        bool model_ok = true;
+        if (std::find(held.begin(), held.end(), tick) == held.end()) {
+          if (static_cast<int>(held.size()) < capacity) {
+            held.push_back(tick);
+          } else {
+            auto oldest = std::min_element(held.begin(), held.end(), older);
+            if (older(tick, *oldest)) {
+              model_ok = false;
+            } else {
+              *oldest = tick;
+            }
+          }
+        }
+        QuantizedPose* slot = h.Insert(tick);
+        ASSERT_EQ(slot != nullptr, model_ok) << "capacity " << capacity << " op " << op;
+        if (slot != nullptr) {
+          slot->tick = tick;
+          ASSERT_EQ(h.Find(tick), slot);
+        }
+        for (uint32_t t = next - 80; t != next + 2; ++t) {
+          const bool in_model = std::find(held.begin(), held.end(), t) != held.end();
+          const QuantizedPose* found = h.Find(t);
+          ASSERT_EQ(found != nullptr, in_model) << "tick " << t << " op " << op;
+          if (found != nullptr) {
+            ASSERT_EQ(found->tick, t);
+          }
+        }
+      }
+    }
+  }
 }
 
 TEST(QuantizePose, RejectsNonFiniteAndShear) {

@@ -419,7 +419,7 @@ CreateResult Engine::Create(const EntityConfig& config, const CreateOptions& opt
                                 4 * static_cast<size_t>(codec.num_morph_weights));
   e->scratch.resize(static_cast<size_t>(codec.num_joints()));
   e->morphs = e->rig->rig->skeleton.rest_morph_weights;
-  e->history = std::make_shared<WorldHistory>(codec.num_joints(), options_.limits.history_ticks);
+  e->history = std::make_shared<WorldHistory>(codec.binds, options_.limits.history_ticks);
   auto shadow = std::make_shared<Shadow>();
   shadow->id = id;
   shadow->name = e->name;
@@ -869,7 +869,7 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
     e.previous_tick = tick;
     e.have_previous = true;
   }
-  e.history->Record(tick, e.model, in.palette, e.rig->codec.binds);
+  e.history->Record(tick, e.model, in.palette);
 }
 
 namespace {

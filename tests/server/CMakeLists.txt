@@ -7,3 +7,5 @@ posecast_add_test(daemon_integration_test SOURCES integration_test.cc
                   LIBS posecast_daemon posecast_client)
 add_dependencies(daemon_integration_test posecastd posecast)
 posecast_add_test(block_cache_test SOURCES block_cache_test.cc LIBS posecast_daemon)
+posecast_add_test(pose_history_test SOURCES pose_history_test.cc
+                  LIBS posecast_daemon posecast_alloc_counter)

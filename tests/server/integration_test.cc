@@ -23,6 +23,7 @@
 #include "protocol/asset_rig.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
+#include "server/daemon/pose_history.h"
 
 namespace posecast {
 namespace {
@@ -157,17 +158,24 @@ TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
   ASSERT_GT(compact_frames.size(), 30u);
   EXPECT_EQ(compact.decode_failures(), 0u);
 
-  // Raw: world joints rebuilt from the frame equal the daemon's own record (pose query).
+  // Raw: the daemon's own record (pose query) answers exactly what a history fed this raw frame
+  // answers (the encoding is deterministic), within its stated bound of the exact world joints.
   const uint32_t probe_tick = raw_frames.rbegin()->first;
   std::vector<std::array<float, 12>> world;
   ASSERT_TRUE(raw.QueryPose(id, probe_tick, &world, &error)) << error;
   ASSERT_EQ(static_cast<int>(world.size()), joints);
   const protocol::RigCodec& codec = raw.entities()[0]->rig_state->codec;
+  daemon::WorldHistory local(codec.binds, 1);
+  local.Record(probe_tick, raw_models[probe_tick], raw_frames[probe_tick]);
+  std::vector<std::array<float, 12>> expected;
+  std::vector<daemon::WorldHistory::Bound> bounds;
+  ASSERT_TRUE(local.Find(probe_tick, expected));
+  ASSERT_TRUE(local.ErrorBound(probe_tick, bounds));
+  EXPECT_EQ(world, expected);
   for (int j = 0; j < joints; ++j) {
     const glm::mat4 w = raw_models[probe_tick] * raw_frames[probe_tick][j] * codec.binds[j];
-    for (int c = 0; c < 4; ++c) {
-      for (int r = 0; r < 3; ++r) EXPECT_NEAR(w[c][r], world[j][c * 3 + r], 1e-5f) << j;
-    }
+    const glm::vec3 t(world[j][9], world[j][10], world[j][11]);
+    EXPECT_LE(glm::length(t - glm::vec3(w[3])), bounds[j].translation + 1e-6f) << j;
   }
 
   // Compact: skinned vertices within 1e-4 * H of raw for every common tick.

@@ -2,7 +2,9 @@
 // (quantised parent-relative joint transforms, delta-coded against acknowledged baselines).
 //
 // Split so a daemon pays per entity what is per entity and per client only what is per client:
-//   QuantizePose        once per entity per tick (client independent, verifies the error bound),
+//   QuantizePose        once per entity per tick (client independent, verifies the error bound;
+//                       QuantizePoses: several entities of a rig at once, several times cheaper
+//                       per joint -- protocol/quantize.cc),
 //   WriteCompactBlock   once per (client, entity): bit-codes against that client's baselines,
 //   WriteRawBlock       raw blocks.
 // Nothing here allocates per tick: QuantizedPose, PoseHistory and BaselineTracker are sized once

@@ -115,8 +115,9 @@ M ExactPass(const Mat& x, const Mat& target, F translation_error, F lever, float
   const M col1 = lanes::Greater(b[1][1], b[0][0]);
   const M col2 = lanes::Greater(b[2][2], lanes::Select(col1, b[1][1], b[0][0]));
   F v[3], bv[3];
-  for (int r = 0; r < 3; ++r)
+  for (int r = 0; r < 3; ++r) {
     v[r] = lanes::Select(col2, b[r][2], lanes::Select(col1, b[r][1], b[r][0]));
+  }
   for (int r = 0; r < 3; ++r) bv[r] = b[r][0] * v[0] + b[r][1] * v[1] + b[r][2] * v[2];
   const F vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
   const F bvbv = bv[0] * bv[0] + bv[1] * bv[1] + bv[2] * bv[2];

@@ -2,7 +2,9 @@
 // (quantised parent-relative joint transforms, delta-coded against acknowledged baselines).
 //
 // Split so a daemon pays per entity what is per entity and per client only what is per client:
-//   QuantizePose        once per entity per tick (client independent, verifies the error bound),
+//   QuantizePose        once per entity per tick (client independent, verifies the error bound;
+//                       QuantizePoses: several entities of a rig at once, several times cheaper
+//                       per joint -- protocol/quantize.cc),
 //   WriteCompactBlock   once per (client, entity): bit-codes against that client's baselines,
 //   WriteRawBlock       raw blocks.
 // Nothing here allocates per tick: QuantizedPose, PoseHistory and BaselineTracker are sized once
@@ -40,14 +42,36 @@ struct PoseInput {
 };
 
 // Quantises `in` into `out` (closed loop: each joint relative to its parent as the decoder will
-// reconstruct it) and checks every joint against the rig's tolerance. `previous` (the same
-// entity's previous quantised pose, or null) only steers the choice of dropped quaternion
-// component to avoid needless switches. Returns kNotRepresentable when some joint would exceed
-// the bound (shear, non-finite input, out-of-range translation): send that frame raw instead.
+// reconstruct it) and checks every joint, as the decoder rebuilds it, against the rig's
+// tolerance. `previous` (the same entity's previous quantised pose, or null) steers the choice of
+// dropped quaternion component (fewer switches) and lets translation and scale keep last tick's
+// integers while they meet the bound. Returns kNotRepresentable when some joint would exceed the
+// bound (shear, non-finite input, out-of-range translation): send that frame raw instead.
 // joint_mesh is caller scratch (num_joints entries) that receives X'_j, the mesh-space joint
 // matrices the receiver will rebuild.
 WireError QuantizePose(const RigCodec& rig, const PoseInput& in, const QuantizedPose* previous,
                        std::span<glm::mat4> joint_mesh, QuantizedPose& out);
+
+// One entity's share of QuantizePoses: QuantizePose's arguments and its result.
+struct PoseJob {
+  PoseInput in;
+  const QuantizedPose* previous = nullptr;
+  std::span<glm::mat4> joint_mesh;  // scratch, num_joints entries
+  QuantizedPose* out = nullptr;
+  WireError result = WireError::kNone;
+};
+
+// QuantizePose for several entities of one rig at once, with the same results, bit for bit, as
+// one call each. The kernel computes 4 (SSE2) or 8 (AVX2) (entity, joint) pairs per SIMD step; one
+// entity fills them only with siblings of one FK level, so a batch of entities of the same rig
+// costs less per joint than one entity at a time. Jobs must not share out or joint_mesh, and no
+// job's previous may be another's out. The instruction set is the best the processor has (AVX2,
+// else SSE2) unless `isa` names one (kAvx2 without AVX2 runs SSE2); results are bit-identical
+// across them (tests/protocol/quantize_test.cc).
+enum class QuantizeIsa : uint8_t { kBest, kSse2, kAvx2 };
+bool QuantizeIsaSupported(QuantizeIsa isa);
+void QuantizePoses(const RigCodec& rig, std::span<PoseJob> jobs,
+                   QuantizeIsa isa = QuantizeIsa::kBest);
 
 // Rebuilds what a receiver shows from a quantised pose: palette M'_j = X'_j * inverseBind_j and
 // the mesh-space joint matrices X'_j (caller scratch). Both spans hold num_joints entries.
@@ -112,23 +136,34 @@ WireError DecodeRawBlock(const RigCodec& rig, const BlockHeader& header,
                          std::span<glm::mat4> palette, glm::mat4& model,
                          std::span<float> morph_weights);
 
-// Fixed ring of quantised poses by tick: the receiver's store of decoded frames (baselines), or
-// a daemon's per-entity history. Capacity fixed at construction (one allocation).
+// Quantised poses by tick: the receiver's store of decoded frames (baselines), or a daemon's
+// per-entity history. Capacity fixed at construction (one allocation); Find and Insert take
+// constant time (a hash index by tick; eviction in age order).
 class PoseHistory {
  public:
   PoseHistory() = default;
   PoseHistory(const RigCodec& rig, int capacity);
   // Null when no pose with that tick is held.
   const QuantizedPose* Find(uint32_t tick) const;
-  // Slot to overwrite with the pose of `tick`: the same tick's slot, an empty one, or the oldest.
-  // Null when full and `tick` is older than everything held (it would be evicted at once).
-  // The slot is marked as holding `tick` at once: call it only with a fully decoded pose ready.
+  // Slot to overwrite with the pose of `tick`: the same tick's slot, an empty one, or the oldest
+  // (ticks compare wrap-safely). Null when full and `tick` is older than everything held (it
+  // would be evicted at once), or for a default-constructed history. The slot is marked as
+  // holding `tick` at once: call it only with a fully decoded pose ready.
   QuantizedPose* Insert(uint32_t tick);
   int capacity() const { return static_cast<int>(slots_.size()); }
 
  private:
+  static constexpr int32_t kEmpty = -1;
+  size_t Home(uint32_t tick) const;
+  int Lookup(uint32_t tick) const;
+  void Unindex(uint32_t tick);
+
   std::vector<QuantizedPose> slots_;
-  std::vector<uint8_t> used_;
+  std::vector<uint32_t> ticks_;  // per slot: the tick it holds
+  std::vector<int32_t> by_age_;  // ring of held slots, oldest first from oldest_
+  std::vector<int32_t> index_;   // open addressing (linear probing) by tick: slot or kEmpty
+  size_t oldest_ = 0, count_ = 0;
+  int shift_bits_ = 0;
 };
 
 // Server side, per (client, entity): which of the last kWindow sent ticks were acknowledged,

@@ -207,7 +207,7 @@ CreateResult EntityRegistry::Create(const EntityConfig& config, const CreateOpti
   e->wander = BindWander(*e->def, config.wander, config.seed);
   const protocol::RigCodec& codec = e->rig->codec;
   e->morphs = e->rig->rig->skeleton.rest_morph_weights;
-  e->history = std::make_shared<WorldHistory>(codec.num_joints(), options_.history_ticks);
+  e->history = std::make_shared<WorldHistory>(codec.binds, options_.history_ticks);
   auto shadow = std::make_shared<Shadow>();
   shadow->id = id;
   shadow->name = e->name;

@@ -33,16 +33,31 @@ void StreamSource::BeginCompact(uint32_t tick) {
 }
 
 bool StreamSource::Quantize(std::span<glm::mat4> scratch) {
-  if (!has_raw_ || compact_ != nullptr) return compact_ != nullptr;
+  if (compact_ != nullptr) return true;
+  PoseJob job;
+  if (!PrepareQuantize(scratch, job)) return false;
+  job.result = QuantizePose(*rig_, job.in, job.previous, job.joint_mesh, *job.out);
+  return FinishQuantize(job);
+}
+
+bool StreamSource::PrepareQuantize(std::span<glm::mat4> scratch, PoseJob& job) {
+  if (!has_raw_ || compact_ != nullptr) return false;
   const QuantizedPose* previous = have_previous_ ? history_.Find(previous_tick_) : nullptr;
   QuantizedPose* slot = history_.Insert(tick_);
   if (slot == nullptr) return false;
-  if (QuantizePose(*rig_, raw_, previous, scratch, *slot) != WireError::kNone) {
-    // The slot is marked as holding this tick: give it a value no sender will use as a
-    // baseline (senders only use acknowledged compact ticks, and this one is sent raw).
-    return false;
-  }
-  compact_ = slot;
+  job.in = raw_;
+  job.previous = previous;
+  job.joint_mesh = scratch;
+  job.out = slot;
+  job.result = WireError::kNone;
+  return true;
+}
+
+bool StreamSource::FinishQuantize(const PoseJob& job) {
+  // On failure the slot stays marked as holding this tick, with a value no sender uses as a
+  // baseline (senders only use acknowledged compact ticks, and this one is sent raw).
+  if (job.result != WireError::kNone || job.out == nullptr) return false;
+  compact_ = job.out;
   previous_tick_ = tick_;
   have_previous_ = true;
   return true;

@@ -43,6 +43,12 @@ class StreamSource {
   // Quantises this tick's exact pose (at most once per tick, before any sender runs). False when
   // a joint would exceed the error bound: receivers get the exact pose raw instead.
   bool Quantize(std::span<glm::mat4> scratch);
+  // Quantize in two halves, so that a caller can quantise several sources of one rig in one
+  // QuantizePoses call (several times cheaper per joint): PrepareQuantize fills `job` (false when
+  // there is nothing to do: no exact pose, or this tick's compact pose exists already), then
+  // FinishQuantize takes the job's result (Quantize's answer).
+  bool PrepareQuantize(std::span<glm::mat4> scratch, PoseJob& job);
+  bool FinishQuantize(const PoseJob& job);
   // Takes this tick's quantised pose from elsewhere (BeginCompact first). False if it is not the
   // current tick's or does not fit the rig.
   bool Store(const QuantizedPose& pose);

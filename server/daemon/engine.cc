@@ -1,6 +1,7 @@
 #include "server/daemon/engine.h"
 
 #include <algorithm>
+#include <array>
 #include <cstdarg>
 
 namespace posecast::daemon {
@@ -262,17 +263,35 @@ void Engine::PrepareOne(void* self_ptr, int index) {
   self.subscribers_[static_cast<size_t>(index)]->Prepare(self.tick_);
 }
 
-void Engine::QuantiseOne(void* self_ptr, int index) {
+void Engine::QuantiseBatch(void* self_ptr, int batch) {
   Engine& self = *static_cast<Engine*>(self_ptr);
-  Entity& e = *self.entities_[static_cast<size_t>(index)];
-  EntityStream* stream = e.stream.load(std::memory_order_acquire);
-  if (stream == nullptr) return;  // nobody ever subscribed
   const uint32_t tick = static_cast<uint32_t>(self.tick_);
-  stream->source.Begin(e.RawInput(tick));
-  if (e.compact_wanted.load(std::memory_order_relaxed) != self.tick_) return;
-  if (stream->source.Quantize(stream->scratch)) {
-    self.counters_.quantised.fetch_add(1, std::memory_order_relaxed);
+  const size_t begin = static_cast<size_t>(batch) * kQuantiseBatch;
+  const size_t end = std::min(self.entities_.size(), begin + kQuantiseBatch);
+  std::array<protocol::PoseJob, kQuantiseBatch> jobs;
+  std::array<EntityStream*, kQuantiseBatch> streams{};
+  const protocol::RigCodec* rig = nullptr;
+  size_t pending = 0;
+  auto flush = [&] {
+    if (pending == 0) return;
+    protocol::QuantizePoses(*rig, std::span(jobs).first(pending));
+    uint64_t done = 0;
+    for (size_t j = 0; j < pending; ++j) done += streams[j]->source.FinishQuantize(jobs[j]) ? 1 : 0;
+    if (done != 0) self.counters_.quantised.fetch_add(done, std::memory_order_relaxed);
+    pending = 0;
+  };
+  for (size_t i = begin; i < end; ++i) {
+    Entity& e = *self.entities_[i];
+    EntityStream* stream = e.stream.load(std::memory_order_acquire);
+    if (stream == nullptr) continue;  // nobody ever subscribed
+    stream->source.Begin(e.RawInput(tick));
+    if (e.compact_wanted.load(std::memory_order_relaxed) != self.tick_) continue;
+    // Entities of one rig share a QuantizePoses call; a different rig starts another.
+    if (&stream->source.rig() != rig) flush();
+    rig = &stream->source.rig();
+    if (stream->source.PrepareQuantize(stream->scratch, jobs[pending])) streams[pending++] = stream;
   }
+  flush();
 }
 
 void Engine::EncodeOne(void* self_ptr, int index) {
@@ -298,7 +317,7 @@ void Engine::RunTick(int64_t tick, int advance) {
   const int64_t streams_begin = clock_.NowNs();
   if (n_subscribers > 0) {
     pool_.Run(n_subscribers, &Engine::PrepareOne, this);
-    pool_.Run(n_entities, &Engine::QuantiseOne, this);
+    pool_.Run((n_entities + kQuantiseBatch - 1) / kQuantiseBatch, &Engine::QuantiseBatch, this);
   }
   const int64_t quantised = clock_.NowNs();
   quantise_.Add(quantised - streams_begin);

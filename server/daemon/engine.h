@@ -2,7 +2,8 @@
 // worker pool (the tick thread works too, so every core evaluates):
 //   evaluate  every entity: advance its graph, model matrix, pose history (pose queries);
 //   prepare   every subscriber: acknowledgements, events, which entities it needs this tick;
-//   quantise  every entity some subscriber streams compact this tick, once (and no other);
+//   quantise  every entity some subscriber streams compact this tick, once (and no other), in
+//             batches of neighbouring entities of one rig (QuantizePoses);
 //   encode    every subscriber: its frame through the stream sender into its outbox.
 // Control (rigs, graphs, entities, subscription plans) lives in the EntityRegistry; the engine
 // only applies what arrives in commands, and never allocates on the tick thread.
@@ -158,7 +159,8 @@ class Engine {
   void WanderAll(int64_t tick);
   static void EvaluateOne(void* self, int index);
   static void PrepareOne(void* self, int index);
-  static void QuantiseOne(void* self, int index);
+  static constexpr int kQuantiseBatch = 16;
+  static void QuantiseBatch(void* self, int batch);
   static void EncodeOne(void* self, int index);
 
   Clock& clock_;

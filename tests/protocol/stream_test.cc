@@ -61,8 +61,9 @@ std::vector<std::vector<uint8_t>> Bodies(std::span<uint8_t> out, size_t bytes, b
     MessageView view;
     size_t consumed = 0;
     WireError error = WireError::kNone;
-    EXPECT_EQ(ParseStreamMessage(out.subspan(at, bytes - at), kMaxMessageBytes, view, consumed, error),
-              ParseStatus::kComplete);
+    EXPECT_EQ(
+        ParseStreamMessage(out.subspan(at, bytes - at), kMaxMessageBytes, view, consumed, error),
+        ParseStatus::kComplete);
     if (consumed == 0) break;
     EXPECT_EQ(view.type, MessageType::kPaletteFrame);
     bodies.emplace_back(view.payload.begin(), view.payload.end());
@@ -282,6 +283,55 @@ TEST(StreamSource, ARelayFedQuantisedPosesSendsTheSameBytesAsTheOriginal) {
   ASSERT_TRUE(relay.Store(*origin.compact()));
   TcpFrameSink sink(b, 40);
   EXPECT_EQ(to_b.Send(relay, Encoding::kRaw, sink), SentAs::kRaw);
+}
+
+// The daemon quantises neighbouring sources of one rig in one QuantizePoses call: the senders'
+// bytes are the same as with one Quantize per source.
+TEST(StreamSource, BatchedQuantisationSendsTheSameBytesAsOneSourceAtATime) {
+  const SyntheticRig rig = MakeSyntheticRig();
+  constexpr int kSources = 5;
+  std::vector<Motion> motions(kSources, Motion{rig, {}, {}});
+  std::vector<std::vector<glm::mat4>> scratch(
+      kSources, std::vector<glm::mat4>(static_cast<size_t>(rig.num_joints())));
+  std::vector<StreamSource> single, batched;
+  for (int i = 0; i < kSources; ++i) {
+    single.emplace_back(rig.codec, static_cast<uint32_t>(i + 1));
+    batched.emplace_back(rig.codec, static_cast<uint32_t>(i + 1));
+  }
+  std::vector<StreamSender> to_single(kSources), to_batched(kSources);
+  std::vector<uint8_t> a(16384), b(16384);
+  for (uint32_t tick = 1; tick < 30; ++tick) {
+    std::vector<PoseJob> jobs(kSources);
+    for (int i = 0; i < kSources; ++i) {
+      const PoseInput in = motions[static_cast<size_t>(i)].At(tick + 7 * static_cast<uint32_t>(i));
+      PoseInput at_tick = in;
+      at_tick.tick = tick;
+      single[static_cast<size_t>(i)].Begin(at_tick);
+      batched[static_cast<size_t>(i)].Begin(at_tick);
+      ASSERT_TRUE(single[static_cast<size_t>(i)].Quantize(scratch[static_cast<size_t>(i)]));
+    }
+    std::vector<std::vector<glm::mat4>> batch_scratch = scratch;
+    for (int i = 0; i < kSources; ++i) {
+      ASSERT_TRUE(batched[static_cast<size_t>(i)].PrepareQuantize(
+          batch_scratch[static_cast<size_t>(i)], jobs[static_cast<size_t>(i)]));
+    }
+    QuantizePoses(rig.codec, jobs);
+    for (int i = 0; i < kSources; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      ASSERT_TRUE(batched[k].FinishQuantize(jobs[k]));
+      EXPECT_FALSE(batched[k].PrepareQuantize(batch_scratch[k], jobs[k]));  // once per tick
+      TcpFrameSink sa(a, tick), sb(b, tick);
+      ASSERT_EQ(to_single[k].Send(single[k], Encoding::kCompact, sa),
+                to_batched[k].Send(batched[k], Encoding::kCompact, sb));
+      const size_t na = sa.Finish(), nb = sb.Finish();
+      ASSERT_EQ(na, nb) << tick << " " << i;
+      ASSERT_TRUE(std::equal(a.begin(), a.begin() + static_cast<long>(na), b.begin())) << tick;
+      if ((tick + k) % 4 != 0) {
+        to_single[k].OnAck(tick);
+        to_batched[k].OnAck(tick);
+      }
+    }
+  }
 }
 
 }  // namespace

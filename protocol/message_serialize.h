@@ -365,7 +365,7 @@ template <class S>
 bool Serialize(S& s, PoseAnswer& m) {
   using namespace detail;
   return Id(s, m.request_id) && Id(s, m.entity_id) && Id(s, m.tick) &&
-         Array(s, m.joint_world, kMaxJoints, 48,
+         Floats(s, m.model.data(), 12) && Array(s, m.joint_world, kMaxJoints, 48,
                [&](std::array<float, 12>& a) { return Floats(s, a.data(), 12); });
 }
 template <class S>

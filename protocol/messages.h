@@ -310,17 +310,20 @@ struct EventsView {
   static constexpr MessageType kType = MessageType::kEvents;
   std::span<Event> events;
 };
+// PoseQuery.tick that asks for the newest tick held.
+inline constexpr uint32_t kNewestTick = 0xFFFFFFFFu;
 struct PoseQuery {
   static constexpr MessageType kType = MessageType::kPoseQuery;
   uint32_t request_id = 0;
   uint32_t entity_id = 0;
-  uint32_t tick = 0;
+  uint32_t tick = 0;  // kNewestTick: the newest
 };
 struct PoseAnswer {
   static constexpr MessageType kType = MessageType::kPoseAnswer;
   uint32_t request_id = 0;
   uint32_t entity_id = 0;
-  uint32_t tick = 0;
+  uint32_t tick = 0;                                        // the tick answered
+  std::array<float, 12> model = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};  // 3x4 column-major
   std::vector<std::array<float, 12>> joint_world;  // 3x4 column-major, palette order
 };
 struct StatsRequest {

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   AddWatch(cl, root);
   AddSet(cl, root);
   AddFire(cl, root);
+  AddPose(cl, root);
   // `posecast help` is `posecast --help`; not listed.
   cl.Add(root, "help", "", Usage{"posecast help", "usage: posecast help"},
          [&cl] {

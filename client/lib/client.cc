@@ -640,14 +640,19 @@ bool Client::FireTrigger(uint32_t entity_id, const std::string& name, std::strin
 
 bool Client::QueryPose(uint32_t entity_id, uint32_t tick,
                        std::vector<std::array<float, 12>>* joints, std::string* error) {
+  protocol::PoseAnswer answer;
+  if (!QueryPose(entity_id, tick, &answer, error)) return false;
+  *joints = std::move(answer.joint_world);
+  return true;
+}
+
+bool Client::QueryPose(uint32_t entity_id, uint32_t tick, protocol::PoseAnswer* answer,
+                       std::string* error) {
   protocol::PoseQuery q;
   q.request_id = next_request_++;
   q.entity_id = entity_id;
   q.tick = tick;
-  protocol::PoseAnswer answer;
-  if (!Request(q, q.request_id, &answer, error)) return false;
-  *joints = std::move(answer.joint_world);
-  return true;
+  return Request(q, q.request_id, answer, error);
 }
 
 bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes,

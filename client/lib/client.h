@@ -113,6 +113,10 @@ class Client {
   // Pose query: joint world transforms at a recent tick.
   bool QueryPose(uint32_t entity_id, uint32_t tick, std::vector<std::array<float, 12>>* joints,
                  std::string* error);
+  // The whole answer (tick protocol::kNewestTick: the newest held): the tick answered, the
+  // model matrix and the joints' world transforms, 3x4 column-major.
+  bool QueryPose(uint32_t entity_id, uint32_t tick, protocol::PoseAnswer* answer,
+                 std::string* error);
   // Fetches a rig asset by content hash (memory cache, then the disk cache, then the daemon in
   // chunks; verified against the hash).
   bool FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes,

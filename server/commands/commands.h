@@ -17,10 +17,11 @@ void AddHid(CommandLine& cl, CLI::App& parent);            // hid.cc: replay | l
 void AddTake(CommandLine& cl, CLI::App& parent);           // take.cc: export | replay
 void AddExportDefault(CommandLine& cl, CLI::App& parent);  // export_default.cc
 void AddDemo(CommandLine& cl, CLI::App& parent);           // demo.cc
-// Daemon tools (posecastd, client/lib): watch.cc, set.cc, fire.cc.
+// Daemon tools (posecastd, client/lib): watch.cc, set.cc, fire.cc, pose.cc.
 void AddWatch(CommandLine& cl, CLI::App& parent);
 void AddSet(CommandLine& cl, CLI::App& parent);
 void AddFire(CommandLine& cl, CLI::App& parent);
+void AddPose(CommandLine& cl, CLI::App& parent);
 
 // Writes the default character's GLB to `path` (via a temporary file); false with a message on
 // stderr when it cannot. export_default.cc, also used by demo.

@@ -33,12 +33,12 @@ bool Pose(const MessageView& view, HandlerContext& ctx) {
   protocol::PoseAnswer answer;
   answer.request_id = q.request_id;
   answer.entity_id = q.entity_id;
-  answer.tick = q.tick;
-  if (!e->history->Find(q.tick, answer.joint_world)) {
-    uint32_t oldest = 0, newest = 0;
-    const bool any = e->history->Range(&oldest, &newest);
+  uint32_t oldest = 0, newest = 0;
+  const bool any = e->history->Range(&oldest, &newest);
+  answer.tick = q.tick == protocol::kNewestTick && any ? newest : q.tick;
+  if (!e->history->Find(answer.tick, answer.joint_world, &answer.model)) {
     ctx.ReplyError(q.request_id, ErrorCode::kTickUnavailable,
-                   any ? "tick " + std::to_string(q.tick) + " not held; history holds " +
+                   any ? "tick " + std::to_string(answer.tick) + " not held; history holds " +
                              std::to_string(oldest) + ".." + std::to_string(newest)
                        : "no pose recorded yet");
     return true;

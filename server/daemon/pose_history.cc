@@ -194,10 +194,16 @@ bool WorldHistory::FindPalette(uint32_t tick, std::vector<glm::mat4>& palette,
   return true;
 }
 
-bool WorldHistory::Find(uint32_t tick, std::vector<std::array<float, 12>>& out) const {
+bool WorldHistory::Find(uint32_t tick, std::vector<std::array<float, 12>>& out,
+                        std::array<float, 12>* model_out) const {
   std::vector<glm::mat4> palette;
   glm::mat4 model;
   if (!FindPalette(tick, palette, model)) return false;
+  if (model_out != nullptr) {
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) (*model_out)[static_cast<size_t>(c * 3 + r)] = model[c][r];
+    }
+  }
   out.resize(static_cast<size_t>(joints_));
   for (int j = 0; j < joints_; ++j) {
     const glm::mat4 world =

@@ -47,7 +47,9 @@ class WorldHistory {
   void Record(uint32_t tick, const glm::mat4& model, std::span<const glm::mat4> palette);
   // The world transforms of `tick` (3x4 column-major, palette order) into out; false when the
   // tick is not held (outside the window, not recorded, not finite, or rewritten meanwhile).
-  bool Find(uint32_t tick, std::vector<std::array<float, 12>>& out) const;
+  // `model` (optional) gets the tick's model matrix, 3x4 column-major.
+  bool Find(uint32_t tick, std::vector<std::array<float, 12>>& out,
+            std::array<float, 12>* model = nullptr) const;
   // The stored (quantised) palette and the model matrix of `tick`.
   bool FindPalette(uint32_t tick, std::vector<glm::mat4>& palette, glm::mat4& model) const;
   // Per joint, the bound above for the pose as recorded at `tick`: translation and 3x3 error.

@@ -133,6 +133,7 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     a.request_id = 23;
     a.entity_id = 1;
     a.tick = 990;
+    a.model = {0, 0, -1, 0, 1, 0, 1, 0, 0, 4, 0, 5};
     a.joint_world.push_back({1, 0, 0, 0, 1, 0, 0, 0, 1, 0.1f, 0.2f, 0.3f});
     a.joint_world.push_back({0, 1, 0, -1, 0, 0, 0, 0, 1, 1, 2, 3});
     out.push_back(Sample("pose_answer", a));

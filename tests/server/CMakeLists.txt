@@ -4,7 +4,7 @@ posecast_add_test(daemon_unit_test SOURCES tick_scheduler_test.cc outbox_test.cc
                   engine_test.cc state_store_test.cc log_test.cc LIBS posecast_daemon posecast_client
                   posecast_alloc_counter)
 posecast_add_test(daemon_integration_test SOURCES integration_test.cc
-                  LIBS posecast_daemon posecast_client)
+                  LIBS posecast_daemon posecast_client nlohmann_json::nlohmann_json)
 add_dependencies(daemon_integration_test posecastd posecast)
 posecast_add_test(pose_history_test SOURCES pose_history_test.cc
                   LIBS posecast_daemon posecast_alloc_counter)

@@ -2,9 +2,8 @@
 // raw palettes equal the daemon's own record, compact ones stay within the error bound, control
 // is token-gated and takes effect on the next ticks, hostile peers are dropped while others keep
 // streaming, and a restart with --state-dir restores entities while clients reconnect.
-#include <gtest/gtest.h>
-
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 
@@ -15,9 +14,11 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
 
+#include "cli/run_program.h"
 #include "client/lib/client.h"
 #include "daemon_process.h"
 #include "protocol/asset_rig.h"
@@ -113,7 +114,8 @@ std::string HttpGet(uint16_t port, const std::string& path) {
   std::string out;
   char buffer[4096];
   ssize_t n;
-  while ((n = ::recv(fd, buffer, sizeof(buffer), 0)) > 0) out.append(buffer, static_cast<size_t>(n));
+  while ((n = ::recv(fd, buffer, sizeof(buffer), 0)) > 0)
+    out.append(buffer, static_cast<size_t>(n));
   ::close(fd);
   return out;
 }
@@ -153,7 +155,8 @@ TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
   };
   capture(raw, raw_frames, &raw_models);
   capture(compact, compact_frames, nullptr);
-  PollUntil({&raw, &compact}, 6000, [&] { return raw_frames.size() > 40 && compact_frames.size() > 40; });
+  PollUntil({&raw, &compact}, 6000,
+            [&] { return raw_frames.size() > 40 && compact_frames.size() > 40; });
   ASSERT_GT(raw_frames.size(), 30u);
   ASSERT_GT(compact_frames.size(), 30u);
   EXPECT_EQ(compact.decode_failures(), 0u);
@@ -172,6 +175,20 @@ TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
   ASSERT_TRUE(local.Find(probe_tick, expected));
   ASSERT_TRUE(local.ErrorBound(probe_tick, bounds));
   EXPECT_EQ(world, expected);
+  // The whole answer carries the tick's model matrix exactly as the frame did, and the newest
+  // tick held when asked for it.
+  protocol::PoseAnswer full;
+  ASSERT_TRUE(raw.QueryPose(id, probe_tick, &full, &error)) << error;
+  EXPECT_EQ(full.tick, probe_tick);
+  EXPECT_EQ(full.joint_world, world);
+  for (int c = 0; c < 4; ++c) {
+    for (int r = 0; r < 3; ++r) EXPECT_EQ(full.model[c * 3 + r], raw_models[probe_tick][c][r]);
+  }
+  protocol::PoseAnswer newest;
+  ASSERT_TRUE(raw.QueryPose(id, protocol::kNewestTick, &newest, &error)) << error;
+  EXPECT_GE(newest.tick, probe_tick);
+  EXPECT_LT(newest.tick, probe_tick + 600);
+  EXPECT_EQ(newest.joint_world.size(), world.size());
   for (int j = 0; j < joints; ++j) {
     const glm::mat4 w = raw_models[probe_tick] * raw_frames[probe_tick][j] * codec.binds[j];
     const glm::vec3 t(world[j][9], world[j][10], world[j][11]);
@@ -191,7 +208,8 @@ TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
     if (it == raw_frames.end()) continue;
     asset.Skin(it->second, exact);
     asset.Skin(palette, decoded);
-    for (size_t v = 0; v < exact.size(); ++v) worst = std::max<double>(worst, glm::length(exact[v] - decoded[v]));
+    for (size_t v = 0; v < exact.size(); ++v)
+      worst = std::max<double>(worst, glm::length(exact[v] - decoded[v]));
     ++compared;
   }
   EXPECT_GT(compared, 20);
@@ -209,7 +227,8 @@ TEST(DaemonIntegration, ControllerChangesPoseViewersAreRefused) {
     config << "controller_token = \"secret\"\n"
               "[[entities]]\nid = \"a\"\n[[entities]]\nid = \"b\"\n";
   }
-  DaemonProcess d({"--listen", "127.0.0.1:0", "--config", (dir / "twins.toml").string(), "--for", "8s"});
+  DaemonProcess d(
+      {"--listen", "127.0.0.1:0", "--config", (dir / "twins.toml").string(), "--for", "8s"});
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
   EXPECT_EQ(d.Token(), "secret");
@@ -221,7 +240,8 @@ TEST(DaemonIntegration, ControllerChangesPoseViewersAreRefused) {
   std::map<uint32_t, std::map<uint32_t, std::vector<glm::mat4>>> frames;  // entity -> tick
   uint32_t newest = 0;
   viewer.on_frame = [&](const client::FrameInfo& info) {
-    const client::JitterBuffer::Frame* f = viewer.FindEntity(info.entity_id)->frames.Find(info.tick);
+    const client::JitterBuffer::Frame* f =
+        viewer.FindEntity(info.entity_id)->frames.Find(info.tick);
     if (f != nullptr) frames[info.entity_id][info.tick] = f->palette;
     newest = std::max(newest, info.tick);
   };
@@ -333,7 +353,8 @@ TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
   // One clean second with the deaf peer still attached: the good client misses no tick the
   // daemon ran (ticks skipped by overruns on a loaded machine are not the hostile peers' doing,
   // so they are read from the daemon's own counter rather than assumed to be zero).
-  const double skipped_before = MetricValue(HttpGet(metrics_port, "/metrics"), "posecast_ticks_skipped_total");
+  const double skipped_before =
+      MetricValue(HttpGet(metrics_port, "/metrics"), "posecast_ticks_skipped_total");
   ticks.clear();
   PollFor({&good}, 1000);
   const std::string text = HttpGet(metrics_port, "/metrics");
@@ -353,10 +374,12 @@ TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
   const double wire_p99 = MetricValue(text, "posecast_tick_to_wire_seconds{quantile=\"0.99\"}");
   EXPECT_GT(wire_p99, 0.0);
   EXPECT_LT(wire_p99, 5.0);
-  for (const char* reason : {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
+  for (const char* reason :
+       {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
     EXPECT_NE(text.find(std::string("posecast_disconnects_total{reason=\"") + reason + "\"}"),
               std::string::npos)
-        << reason << "\n" << text;
+        << reason << "\n"
+        << text;
   }
   EXPECT_NE(HttpGet(metrics_port, "/other").find("404"), std::string::npos);
   for (int fd : {garbage, huge, oversized, truncated, early, silent, deaf, malformed}) ::close(fd);
@@ -465,20 +488,25 @@ class RawPeer {
       if (!Next(&view, 100)) continue;
       if (view.type == protocol::MessageType::kOk) {
         protocol::Ok ok;
-        if (protocol::DecodeMessage(view, ok) == protocol::WireError::kNone && ok.request_id == m.request_id) return view.type;
+        if (protocol::DecodeMessage(view, ok) == protocol::WireError::kNone &&
+            ok.request_id == m.request_id)
+          return view.type;
       } else if (view.type == protocol::MessageType::kError) {
         protocol::Error e;
-        if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone && e.request_id == m.request_id) {
+        if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone &&
+            e.request_id == m.request_id) {
           *error_text = std::string(protocol::ToString(e.code)) + ": " + e.text;
           return view.type;
         }
       } else if (view.type == protocol::MessageType::kEntityCreated) {
         protocol::EntityCreated c;
-        if (protocol::DecodeMessage(view, c) == protocol::WireError::kNone && c.request_id == m.request_id) {
+        if (protocol::DecodeMessage(view, c) == protocol::WireError::kNone &&
+            c.request_id == m.request_id) {
           if (created != nullptr) *created = c.entity_id;
           return view.type;
         }
-      } else if (view.type == protocol::MessageType::kEntityList || view.type == protocol::MessageType::kPoseAnswer) {
+      } else if (view.type == protocol::MessageType::kEntityList ||
+                 view.type == protocol::MessageType::kPoseAnswer) {
         last_answer_.assign(view.payload.begin(), view.payload.end());
         last_answer_type_ = view.type;
         return view.type;
@@ -513,8 +541,9 @@ class RawPeer {
     while (true) {
       size_t consumed = 0;
       protocol::WireError error = protocol::WireError::kNone;
-      const auto status = protocol::ParseStreamMessage(std::span<const uint8_t>(buffer_).subspan(0, used_),
-                                                       protocol::kMaxMessageBytes, *view, consumed, error);
+      const auto status =
+          protocol::ParseStreamMessage(std::span<const uint8_t>(buffer_).subspan(0, used_),
+                                       protocol::kMaxMessageBytes, *view, consumed, error);
       if (status == protocol::ParseStatus::kMalformed) return false;
       if (status == protocol::ParseStatus::kComplete) {
         current_.assign(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
@@ -586,7 +615,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
               "[[entities]]\nid = \"a\"\n[[entities]]\nid = \"b\"\n"
               "[[entities]]\nid = \"walker\"\nparams = { speed = 2.0 }\n";
   }
-  DaemonProcess d({"--listen", "127.0.0.1:0", "--config", (dir / "world.toml").string(), "--for", "20s"});
+  DaemonProcess d(
+      {"--listen", "127.0.0.1:0", "--config", (dir / "world.toml").string(), "--for", "20s"});
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
   RawPeer controller(port, protocol::Role::kController, "secret");
@@ -606,7 +636,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   create.graph = "default";
   create.placement.translation[0] = 2.0f;
   uint32_t extra = 0;
-  ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated) << error;
+  ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated)
+      << error;
   EXPECT_NE(extra, 0u);
   EXPECT_EQ(controller.Request(create, &error), protocol::MessageType::kError);
   EXPECT_NE(error.find("duplicate_name"), std::string::npos) << error;
@@ -621,7 +652,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   EXPECT_NE(error.find("unknown_rig"), std::string::npos) << error;
   bad.rig = "default";
   uint32_t fifth = 0;
-  ASSERT_EQ(controller.Request(bad, &error, &fifth), protocol::MessageType::kEntityCreated) << error;
+  ASSERT_EQ(controller.Request(bad, &error, &fifth), protocol::MessageType::kEntityCreated)
+      << error;
   bad.name = "sixth";
   EXPECT_EQ(controller.Request(bad, &error), protocol::MessageType::kError);
   EXPECT_NE(error.find("limit_exceeded"), std::string::npos) << error;
@@ -634,7 +666,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
     EXPECT_EQ(l.entities.size(), 5u);
   }
   viewer.Pump(500);
-  EXPECT_TRUE(FramesHold(viewer, 0, extra)) << "the every-entity subscription never got the new entity";
+  EXPECT_TRUE(FramesHold(viewer, 0, extra))
+      << "the every-entity subscription never got the new entity";
 
   // Viewers are refused every control message; the session stays usable.
   EXPECT_EQ(viewer.Request(create, &error), protocol::MessageType::kError);
@@ -660,7 +693,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   // Destroy: answered Ok, gone from frames and lists; a second destroy is refused.
   ASSERT_EQ(controller.Request(destroy, &error), protocol::MessageType::kOk) << error;
   viewer.Pump(200);
-  const uint32_t after_destroy = viewer.frame_entities.empty() ? 0 : viewer.frame_entities.rbegin()->first + 1;
+  const uint32_t after_destroy =
+      viewer.frame_entities.empty() ? 0 : viewer.frame_entities.rbegin()->first + 1;
   viewer.Pump(400);
   EXPECT_FALSE(FramesHold(viewer, after_destroy, extra));
   EXPECT_TRUE(FramesHold(viewer, after_destroy, fifth));
@@ -707,13 +741,14 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   viewer.Pump(1500);
   int footsteps = 0;
   for (const protocol::Event& e : viewer.events) {
-    if (e.entity_id == 3 && e.kind == protocol::EventKind::kMarker && e.name.rfind("footstep_", 0) == 0) ++footsteps;
+    if (e.entity_id == 3 && e.kind == protocol::EventKind::kMarker &&
+        e.name.rfind("footstep_", 0) == 0)
+      ++footsteps;
   }
   EXPECT_GE(footsteps, 2) << viewer.events.size() << " events";
   d.Signal(SIGTERM);
   EXPECT_EQ(d.Wait(), 0);
 }
-
 
 TEST(DaemonIntegration, CreatedEntitiesAndGraphStateSurviveARestart) {
   const auto dir = TempDir("restart_graph");
@@ -730,7 +765,8 @@ TEST(DaemonIntegration, CreatedEntitiesAndGraphStateSurviveARestart) {
     create.graph = "default";  // rig left empty: the graph's
     create.placement.translation[2] = -3.0f;
     std::string error;
-    ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated) << error;
+    ASSERT_EQ(controller.Request(create, &error, &extra), protocol::MessageType::kEntityCreated)
+        << error;
     controller.Pump(300);
     first.Signal(SIGTERM);
     EXPECT_EQ(first.Wait(), 0);
@@ -860,6 +896,74 @@ TEST(DaemonIntegration, MetricsCountBytesPerTransportAndTimeEachStage) {
   EXPECT_GT(MetricValue(text, "posecast_poses_quantised_total"), 30.0);
   EXPECT_GE(MetricValue(text, "posecast_decode_errors_total"), 0.0);
   EXPECT_GE(MetricValue(text, "posecast_frames_dropped_total"), 0.0);
+}
+
+// `posecast pose`: one JSON object with the tick, the model matrix and the joints' world
+// matrices (4x4 column-major) as the daemon's pose query answers them; a tick outside the window
+// and an unknown entity or joint exit 1 with the reason.
+TEST(DaemonIntegration, PoseCommandPrintsTheDaemonsAnswerAsJson) {
+  DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "20s"});
+  const uint16_t port = d.Port();
+  ASSERT_NE(port, 0) << d.Log();
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  client::Client c(Options(port, protocol::Encoding::kRaw));
+  std::string error;
+  ASSERT_TRUE(c.Connect(&error)) << error;
+  const client::EntityState& e = *c.entities()[0];
+  const std::vector<std::string>& names = e.rig_state->joint_names;
+  // Past the history window of 120 ticks, so tick 1 is gone.
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+
+  const testing::ProgramResult newest = testing::RunProgram("posecast", {"pose", address, "demo"});
+  ASSERT_EQ(newest.status, 0) << newest.err;
+  const nlohmann::json j = nlohmann::json::parse(newest.out);
+  EXPECT_EQ(j["entity"], "demo");
+  const uint32_t tick = j["tick"].get<uint32_t>();
+  EXPECT_GT(tick, 120u);
+  ASSERT_EQ(j["model"].size(), 16u);
+  ASSERT_EQ(j["joints"].size(), names.size());
+
+  protocol::PoseAnswer answer;
+  ASSERT_TRUE(c.QueryPose(e.id, tick, &answer, &error)) << error;
+  auto expect_matrix = [](const nlohmann::json& m, const std::array<float, 12>& a) {
+    ASSERT_EQ(m.size(), 16u);
+    for (int col = 0; col < 4; ++col) {
+      for (int r = 0; r < 3; ++r) EXPECT_EQ(m[col * 4 + r].get<float>(), a[col * 3 + r]);
+      EXPECT_EQ(m[col * 4 + 3].get<float>(), col == 3 ? 1.0f : 0.0f);
+    }
+  };
+  expect_matrix(j["model"], answer.model);
+  for (size_t k = 0; k < names.size(); ++k) {
+    EXPECT_EQ(j["joints"][k]["name"], names[k]);
+    expect_matrix(j["joints"][k]["world"], answer.joint_world[k]);
+  }
+  // A subset at a given tick, in the order asked.
+  const std::string hips = names[0], last = names.back();
+  const testing::ProgramResult some = testing::RunProgram(
+      "posecast",
+      {"pose", address, "demo", "--tick", std::to_string(tick), "--joints", last + "," + hips});
+  ASSERT_EQ(some.status, 0) << some.err;
+  const nlohmann::json s = nlohmann::json::parse(some.out);
+  EXPECT_EQ(s["tick"].get<uint32_t>(), tick);
+  ASSERT_EQ(s["joints"].size(), 2u);
+  EXPECT_EQ(s["joints"][0]["name"], last);
+  EXPECT_EQ(s["joints"][1]["name"], hips);
+  expect_matrix(s["joints"][0]["world"], answer.joint_world.back());
+  expect_matrix(s["joints"][1]["world"], answer.joint_world[0]);
+
+  const testing::ProgramResult old =
+      testing::RunProgram("posecast", {"pose", address, "demo", "--tick", "1"});
+  EXPECT_EQ(old.status, 1);
+  EXPECT_NE(old.err.find("history holds"), std::string::npos) << old.err;
+  EXPECT_TRUE(old.out.empty()) << old.out;
+  const testing::ProgramResult unknown =
+      testing::RunProgram("posecast", {"pose", address, "nobody"});
+  EXPECT_EQ(unknown.status, 1);
+  EXPECT_NE(unknown.err.find("nobody"), std::string::npos) << unknown.err;
+  const testing::ProgramResult joint =
+      testing::RunProgram("posecast", {"pose", address, "demo", "--joints", "no_such_joint"});
+  EXPECT_EQ(joint.status, 1);
+  EXPECT_NE(joint.err.find("no_such_joint"), std::string::npos) << joint.err;
 }
 
 }  // namespace

@@ -482,7 +482,8 @@ class RawPeer {
   protocol::MessageType Request(M m, std::string* error_text, uint32_t* created = nullptr) {
     m.request_id = ++next_request_;
     Send(m);
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    // Generous: answers come at once, but a sanitizer build on a loaded machine is slow.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
     while (std::chrono::steady_clock::now() < end) {
       protocol::MessageView view;
       if (!Next(&view, 100)) continue;
@@ -813,7 +814,8 @@ TEST(DaemonIntegration, EntityListsPageSubscribesRefuseUnknownIdsAndClosingIsNot
   const auto config = dir / "many.toml";
   {
     std::ofstream out(config);
-    out << "[limits]\nmax_entities = 5000\nhistory_ticks = 2\n";
+    // 10 Hz: 4,200 animated entities must leave the machine room for the requests (ASan).
+    out << "tick_rate = 10\n[limits]\nmax_entities = 5000\nhistory_ticks = 2\n";
     for (int i = 0; i < 4200; ++i) out << "[[entities]]\nid = \"e" << i << "\"\n";
   }
   DaemonProcess d({"--listen", "127.0.0.1:0", "--config", config.string(), "--for", "60s"});
@@ -860,7 +862,10 @@ TEST(DaemonIntegration, EntityListsPageSubscribesRefuseUnknownIdsAndClosingIsNot
   protocol::Unsubscribe unsub;
   unsub.entity_ids = {999999};  // not streamed: nothing to remove, still Ok
   EXPECT_EQ(peer.Request(unsub, &error), protocol::MessageType::kOk) << error;
-  peer.Pump(300);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+  while (!FramesHold(peer, 0, ids.front()) && std::chrono::steady_clock::now() < until) {
+    peer.Pump(100);
+  }
   EXPECT_TRUE(FramesHold(peer, 0, ids.front()));
 
   // A client that hangs up normally is logged as such, not as a read error.

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
@@ -219,9 +220,14 @@ TEST(WorldHistory, ReadersNeverSeeATornPose) {
     }
   });
   std::atomic<long> answers{0}, mismatches{0};
+  // On a loaded machine the writer may start late or race far ahead: read at least 20,000
+  // times, and on until 100 answers were checked (or 10 s passed).
+  while (published.load() < 8) std::this_thread::yield();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   auto read = [&] {
     std::vector<std::array<float, 12>> answer;
-    for (int i = 0; i < 20000; ++i) {
+    for (int i = 0;
+         i < 20000 || (answers.load() < 100 && std::chrono::steady_clock::now() < deadline); ++i) {
       const uint32_t tick =
           published.load(std::memory_order_relaxed) - static_cast<uint32_t>(i % 3);
       if (!history.Find(tick, answer)) continue;
@@ -238,7 +244,7 @@ TEST(WorldHistory, ReadersNeverSeeATornPose) {
   stop = true;
   writer.join();
   EXPECT_EQ(mismatches.load(), 0);
-  EXPECT_GT(answers.load(), 0);
+  EXPECT_GE(answers.load(), 100);
 }
 
 }  // namespace

@@ -814,8 +814,7 @@ TEST(DaemonIntegration, EntityListsPageSubscribesRefuseUnknownIdsAndClosingIsNot
   const auto config = dir / "many.toml";
   {
     std::ofstream out(config);
-    // 10 Hz: 4,200 animated entities must leave the machine room for the requests (ASan).
-    out << "tick_rate = 10\n[limits]\nmax_entities = 5000\nhistory_ticks = 2\n";
+    out << "[limits]\nmax_entities = 5000\nhistory_ticks = 2\n";
     for (int i = 0; i < 4200; ++i) out << "[[entities]]\nid = \"e" << i << "\"\n";
   }
   DaemonProcess d({"--listen", "127.0.0.1:0", "--config", config.string(), "--for", "60s"});

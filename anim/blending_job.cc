@@ -8,7 +8,8 @@
 //    (the rest pose counts as the last input). The rest of the rule only sees this order, so for
 //    distinct weights the result is bit-identical whatever the order of `layers`.
 // 3. One contributor: its transform. Two, a then b: u = w_b / (w_a + w_b); translation and
-//    scale are (1-u)·a + u·b, rotation is the exact slerp(a, b, u) the short way (slerp.h).
+//    scale are (1-u)·a + u·b, rotation is slerp(a, b, u) the short way (slerp.h; without joint
+//    weights, a + (b - a)·u and the fast slerp, see BlendingJob::reference).
 //    Three or more: translation and scale are the weighted averages; rotation is the normalised
 //    weighted quaternion sum after every input is moved to the hemisphere of the first (the
 //    highest-weight) input, q_i -> -q_i when q_i·q_first < 0. Aligning to the highest weight
@@ -27,6 +28,7 @@
 #include <cstddef>
 #include <limits>
 
+#include "anim/interpolate.h"
 #include "anim/slerp.h"
 
 namespace posecast::anim {
@@ -120,11 +122,26 @@ Transform BlendSlot(const BlendingJob& job, const Contributor* c, int count, siz
   return r;
 }
 
-// Step 4 for one slot and one additive layer at weight w in (0, 1].
-inline void ApplyAdditive(const Transform& delta, float w, Transform& pose) {
+// Step 4 for one slot and one additive layer at weight w in (0, 1]; `fast` is the fast slerp's
+// polynomial for w (a layer without joint weights), null for the exact slerp.
+inline void ApplyAdditive(const Transform& delta, float w, const SlerpPolynomial* fast,
+                          Transform& pose) {
   pose.translation += w * delta.translation;
-  pose.rotation =
-      pose.rotation * SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta.rotation, w);
+  const glm::quat identity(1.0f, 0.0f, 0.0f, 0.0f);
+  glm::quat turn;
+  if (fast != nullptr) {
+    const float qa[4] = {0.0f, 0.0f, 0.0f, 1.0f};
+    const float qb[4] = {delta.rotation.x, delta.rotation.y, delta.rotation.z, delta.rotation.w};
+    float q[4];
+    SlerpFast(qa, qb, *fast, q);
+    turn.x = q[0];
+    turn.y = q[1];
+    turn.z = q[2];
+    turn.w = q[3];
+  } else {
+    turn = SlerpShortWay(identity, delta.rotation, w);
+  }
+  pose.rotation = pose.rotation * turn;
   pose.scale *= (1.0f - w) + w * delta.scale;
 }
 
@@ -185,43 +202,30 @@ bool BlendingJob::Run() const {
   // Without masks every slot has the same contributors: gather and order them once.
   const int shared_count = any_mask ? 0 : GatherContributors(layers, 0, contributors.data());
 
-  if (!any_mask && shared_count == 2 && slots > 0) {
-    // The common 2-way case: same arithmetic as BlendSlot, rotations slerped in batches.
+  if (!reference && !any_mask && shared_count == 2 && slots > 0) {
+    // The common 2-way case: one u for every slot, the whole pose in one InterpolatePoses.
     const float u = contributors[1].weight / (contributors[0].weight + contributors[1].weight);
-    const float one_minus_u = 1.0f - u;
-    const Transform* first_pose = &PoseOf(*this, contributors[0].index, 0);
-    const Transform* second_pose = &PoseOf(*this, contributors[1].index, 0);
-    // Rotations go straight from the poses to SlerpFour, four slots at a time; a slot's
-    // rotation is read before its output is written (output may alias an input pose).
-    SlerpQueue slerps;
-    for (size_t slot = 0; slot < slots; ++slot) {
-      const Transform& first = first_pose[slot];
-      const Transform& second = second_pose[slot];
-      const glm::vec3 translation = one_minus_u * first.translation + u * second.translation;
-      const glm::vec3 scale = one_minus_u * first.scale + u * second.scale;
-      Transform& out = output[slot];
-      slerps.Add(&first.rotation.x, &second.rotation.x, u, &out.rotation.x);
-      out.translation = translation;
-      out.scale = scale;
-    }
-    slerps.Flush();
-    // Additive layers once every blended rotation is final.
-    for (const BlendLayer& additive : additive_layers) {
-      for (size_t slot = 0; slot < slots; ++slot) {
-        const float w = SlotWeight(additive, slot);
-        if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, output[slot]);
-      }
-    }
+    const auto pose_of = [&](int index) {
+      return static_cast<size_t>(index) < layers.size() ? layers[static_cast<size_t>(index)].pose
+                                                        : rest_pose;
+    };
+    InterpolatePoses(pose_of(contributors[0].index), pose_of(contributors[1].index), u, output);
   } else {
     for (size_t slot = 0; slot < slots; ++slot) {
       const int count =
           any_mask ? GatherContributors(layers, slot, contributors.data()) : shared_count;
-      Transform pose = BlendSlot(*this, contributors.data(), count, slot);
-      for (const BlendLayer& additive : additive_layers) {
-        const float w = SlotWeight(additive, slot);
-        if (w > 0.0f) ApplyAdditive(additive.pose[slot], w, pose);
+      output[slot] = BlendSlot(*this, contributors.data(), count, slot);
+    }
+  }
+  // Additive layers once every blended slot is final (output may alias an input pose).
+  for (const BlendLayer& additive : additive_layers) {
+    const bool uniform = !reference && additive.joint_weights.empty();
+    const SlerpPolynomial polynomial = MakeSlerpPolynomial(uniform ? additive.weight : 0.0f);
+    for (size_t slot = 0; slot < slots; ++slot) {
+      const float w = SlotWeight(additive, slot);
+      if (w > 0.0f) {
+        ApplyAdditive(additive.pose[slot], w, uniform ? &polynomial : nullptr, output[slot]);
       }
-      output[slot] = pose;
     }
   }
   if (!morph_output.empty()) BlendMorphs(*this);

@@ -1,7 +1,7 @@
 // Blends several local poses into one. The blending rule (documented in blending_job.cc):
 // - weights per slot are layer.weight * joint_weights[slot] (joint_weights empty means 1);
 // - slots whose total weight is ~0 take the rest pose (kBlendWeightThreshold);
-// - exactly two contributing inputs: exact slerp (short way) and lerp by the normalised weight;
+// - exactly two contributing inputs: slerp (short way) and lerp by the normalised weight;
 // - more: normalised weighted quaternion sum, every input first aligned to the hemisphere of the
 //   highest-weight input (ties broken by input order), which makes the result independent of
 //   input order for distinct weights; translations and scales are weighted averages;
@@ -40,6 +40,10 @@ inline constexpr float kBlendWeightThreshold = 1e-6f;
 // averaged by layer weight (joint_weights do not apply), the rest morph weights (zeros when
 // empty) fill in below the threshold, and additive layers add weight * their morph deltas.
 // Output may alias one of the input poses. Run does not allocate; the job owns no buffer.
+// Arithmetic: the 2-way rule without joint weights is one InterpolatePoses (lerp
+// a + (b - a)·u, fast slerp), and additive layers without joint weights use the fast slerp;
+// per-slot weights take the exact slerp slot by slot. `reference` takes the exact path for every
+// slot ((1-u)·a + u·b, exact slerp): what the fast form is tested against.
 struct BlendingJob {
   std::span<const BlendLayer> layers;
   std::span<const BlendLayer> additive_layers;  // poses are deltas from ComputeAdditiveDelta
@@ -47,6 +51,7 @@ struct BlendingJob {
   std::span<Transform> output;
   std::span<float> morph_output;              // optional
   std::span<const float> rest_morph_weights;  // optional; zeros when empty
+  bool reference = false;
 
   bool Validate() const;
   bool Run() const;

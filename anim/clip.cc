@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,6 +23,19 @@ const char* PathName(TrackPath path) {
       return "weights";
   }
   return "unknown path";
+}
+
+bool InKeyPoses(const Track& track) {
+  return track.interpolation == Interpolation::kLinear && track.path != TrackPath::kWeights;
+}
+
+bool SameKeyPoses(const KeyPoses& a, const KeyPoses& b) {
+  return a.first_key == b.first_key && a.num_keys == b.num_keys &&
+         a.cursor_track == b.cursor_track && a.first_slot == b.first_slot &&
+         a.num_slots == b.num_slots && a.other_tracks == b.other_tracks &&
+         a.poses.size() == b.poses.size() &&
+         (a.poses.empty() ||
+          std::memcmp(a.poses.data(), b.poses.data(), a.poses.size() * sizeof(Transform)) == 0);
 }
 
 std::string TrackError(const Clip& clip, size_t index, const std::string& what) {
@@ -128,7 +142,88 @@ std::string Clip::Validate(const Skeleton& skeleton) const {
       }
     }
   }
+  // Unprepared clips (no key poses at all) are sampled track by track.
+  const bool prepared =
+      key_poses.num_keys > 0 || !key_poses.poses.empty() || !key_poses.other_tracks.empty();
+  if (prepared && !SameKeyPoses(key_poses, BuildKeyPoses(*this, skeleton))) {
+    return "clip '" + name + "': key_poses do not match its tracks (run PrepareClip again)";
+  }
   return {};
+}
+
+KeyPoses BuildKeyPoses(const Clip& clip, const Skeleton& skeleton) {
+  KeyPoses result;
+  // The range of key times with the most tracks that can go in key poses (first one on ties).
+  std::vector<std::pair<std::pair<uint32_t, uint32_t>, size_t>> ranges;
+  for (const Track& track : clip.tracks) {
+    if (!InKeyPoses(track)) continue;
+    const std::pair<uint32_t, uint32_t> range(track.first_key, track.num_keys);
+    auto it = std::find_if(ranges.begin(), ranges.end(),
+                           [&](const auto& entry) { return entry.first == range; });
+    if (it == ranges.end()) {
+      ranges.emplace_back(range, 1);
+    } else {
+      ++it->second;
+    }
+  }
+  if (ranges.empty()) return result;
+  auto best = ranges.begin();
+  for (auto it = ranges.begin(); it != ranges.end(); ++it) {
+    if (it->second > best->second) best = it;
+  }
+  const uint32_t first_key = best->first.first;
+  const uint32_t num_keys = best->first.second;
+  const auto covered = [&](const Track& track) {
+    return InKeyPoses(track) && track.first_key == first_key && track.num_keys == num_keys;
+  };
+  int lowest = skeleton.num_slots(), highest = -1;
+  bool cursor_set = false;
+  for (size_t i = 0; i < clip.tracks.size(); ++i) {
+    const Track& track = clip.tracks[i];
+    if (!covered(track)) {
+      result.other_tracks.push_back(static_cast<uint32_t>(i));
+      continue;
+    }
+    if (!cursor_set) result.cursor_track = static_cast<uint32_t>(i);
+    cursor_set = true;
+    lowest = std::min<int>(lowest, track.slot);
+    highest = std::max<int>(highest, track.slot);
+  }
+  result.first_key = first_key;
+  result.num_keys = num_keys;
+  result.first_slot = static_cast<int16_t>(lowest);
+  result.num_slots = static_cast<int16_t>(highest - lowest + 1);
+  const size_t width = static_cast<size_t>(result.num_slots);
+  result.poses.resize(num_keys * width);
+  for (uint32_t k = 0; k < num_keys; ++k) {
+    std::copy_n(skeleton.rest_pose.begin() + lowest, width, result.poses.begin() + k * width);
+  }
+  for (const Track& track : clip.tracks) {
+    if (!covered(track)) continue;
+    for (uint32_t k = 0; k < num_keys; ++k) {
+      const float* v = clip.values.data() + track.first_value + size_t{k} * track.width;
+      Transform& pose = result.poses[k * width + static_cast<size_t>(track.slot - lowest)];
+      switch (track.path) {
+        case TrackPath::kTranslation:
+          pose.translation = glm::vec3(v[0], v[1], v[2]);
+          break;
+        case TrackPath::kRotation:
+          pose.rotation = glm::quat(v[3], v[0], v[1], v[2]);
+          break;
+        case TrackPath::kScale:
+          pose.scale = glm::vec3(v[0], v[1], v[2]);
+          break;
+        case TrackPath::kWeights:
+          break;
+      }
+    }
+  }
+  return result;
+}
+
+void PrepareClip(Clip& clip, const Skeleton& skeleton) {
+  ShareKeyTimes(clip);
+  clip.key_poses = BuildKeyPoses(clip, skeleton);
 }
 
 void ShareKeyTimes(Clip& clip) {
@@ -153,6 +248,7 @@ void ShareKeyTimes(Clip& clip) {
     track.first_key = found;
   }
   clip.times = std::move(shared_times);
+  clip.key_poses = KeyPoses{};
   std::stable_sort(clip.tracks.begin(), clip.tracks.end(),
                    [](const Track& a, const Track& b) { return a.first_key < b.first_key; });
 }

@@ -22,7 +22,7 @@ struct PaletteJob {
   std::span<glm::mat3> normals;  // optional
 
   bool Validate() const;
-  bool Run() const;
+  bool Run() const;  // false (and nothing written) when Validate fails
 };
 
 }  // namespace posecast::anim

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "anim/interpolate.h"
 #include "anim/slerp.h"
 
 namespace posecast::anim {
@@ -39,7 +40,6 @@ inline void Normalize4(float* q, const float* fallback) {
   for (int c = 0; c < 4; ++c) q[c] *= inv_length;
 }
 
-// Same arithmetic as the batched path in SamplingJob::Run (bit-identical results).
 inline void SlerpKeys(const float* a, const float* b, float u, float* out) {
   slerp_detail::SlerpLane<float>(a, b, u, out);
 }
@@ -153,99 +153,87 @@ bool SamplingJob::Validate() const {
   return valid;
 }
 
+namespace {
+
+// Where a track's values go in the pose, or null for morph weights.
+float* ChannelOf(const Track& track, std::span<Transform> output) {
+  Transform& slot = output[static_cast<size_t>(track.slot)];
+  switch (track.path) {
+    case TrackPath::kTranslation:
+      return &slot.translation.x;
+    case TrackPath::kRotation:
+      return &slot.rotation.x;
+    case TrackPath::kScale:
+      return &slot.scale.x;
+    case TrackPath::kWeights:
+      break;
+  }
+  return nullptr;
+}
+
+// Track `index` of the job's clip on its own (SampleTrack), into the pose or the morph weights.
+void SampleOneTrack(const SamplingJob& job, size_t index) {
+  const Track& track = job.clip->tracks[index];
+  uint32_t& cursor = job.context->cursors[index];
+  if (float* out = ChannelOf(track, job.output)) {
+    SampleTrack(*job.clip, track, job.time, cursor, out);
+  } else if (!job.morph_weights.empty() && track.slot == job.skeleton->mesh_slot) {
+    // Only the skinned mesh's weights are part of the pose; other nodes' are ignored here.
+    SampleTrack(*job.clip, track, job.time, cursor, job.morph_weights.data());
+  }
+}
+
+// The key poses' slots: the bracketing key poses interpolated, or one of them held outside the
+// key range (as SampleTrack holds the first / last key).
+void SampleKeyPoses(const SamplingJob& job) {
+  const KeyPoses& keys = job.clip->key_poses;
+  const float* times = job.clip->times.data() + keys.first_key;
+  const uint32_t n = keys.num_keys;
+  const size_t count = static_cast<size_t>(keys.num_slots);
+  const std::span<Transform> out = job.output.subspan(static_cast<size_t>(keys.first_slot), count);
+  const Transform* poses = keys.poses.data();
+  uint32_t& cursor = job.context->cursors[keys.cursor_track];
+  const float t = job.time;
+  uint32_t held = UINT32_MAX;
+  if (n == 1 || !(t > times[0])) {
+    held = 0;
+  } else if (t >= times[n - 1]) {
+    held = n - 1;
+  }
+  if (held != UINT32_MAX) {
+    cursor = held;
+    std::copy_n(poses + size_t{held} * count, count, out.begin());
+    return;
+  }
+  const uint32_t k = FindKeyInterval(times, n, t, cursor);
+  cursor = k;
+  const float u = (t - times[k]) / (times[k + 1] - times[k]);
+  InterpolatePoses(std::span<const Transform>(poses + size_t{k} * count, count),
+                   std::span<const Transform>(poses + size_t{k + 1} * count, count), u, out);
+}
+
+}  // namespace
+
 bool SamplingJob::Run() const {
   if (!Validate()) return false;
-  std::copy(skeleton->rest_pose.begin(), skeleton->rest_pose.end(), output.begin());
   if (!morph_weights.empty()) {
     std::copy(skeleton->rest_morph_weights.begin(), skeleton->rest_morph_weights.end(),
               morph_weights.begin());
   }
-  const float t = time;
-  const Track* tracks = clip->tracks.data();
-  const float* all_times = clip->times.data();
-  const float* all_values = clip->values.data();
-  uint32_t* cursors = context->cursors.data();
-  const size_t num_tracks = clip->tracks.size();
-
-  // LINEAR tracks (nearly all of them in practice) are sampled inline; their rotations are
-  // collected and slerped four at a time. Everything else goes through SampleTrack.
-  SlerpBatch batch;
-  float* batch_targets[SlerpBatch::kCapacity];
-  const auto flush = [&] {
-    batch.Run();
-    for (int lane = 0; lane < batch.count; ++lane) {
-      for (int c = 0; c < 4; ++c) batch_targets[lane][c] = batch.out[c][lane];
-    }
-    batch.count = 0;
-  };
-  // Key interval of the last LINEAR track's range of times, reused by the following tracks
-  // that share it.
-  uint32_t range_first = UINT32_MAX;
-  uint32_t range_count = 0;
-  uint32_t range_key = 0;
-  bool range_hold = true;
-  float range_u = 0.0f;
-  for (size_t i = 0; i < num_tracks; ++i) {
-    const Track& track = tracks[i];
-    float* out;
-    switch (track.path) {
-      case TrackPath::kTranslation:
-        out = &output[static_cast<size_t>(track.slot)].translation.x;
-        break;
-      case TrackPath::kRotation:
-        out = &output[static_cast<size_t>(track.slot)].rotation.x;
-        break;
-      case TrackPath::kScale:
-        out = &output[static_cast<size_t>(track.slot)].scale.x;
-        break;
-      default:
-        // Only the skinned mesh's weights are part of the pose; other nodes' are ignored here.
-        if (!morph_weights.empty() && track.slot == skeleton->mesh_slot) {
-          SampleTrack(*clip, track, t, cursors[i], morph_weights.data());
-        }
-        continue;
-    }
-    if (track.interpolation != Interpolation::kLinear) {
-      SampleTrack(*clip, track, t, cursors[i], out);
-      continue;
-    }
-    const float* values = all_values + track.first_value;
-    const uint32_t width = track.width;
-    if (track.first_key != range_first || track.num_keys != range_count) {
-      // A new range of key times (tracks sharing one, see ShareKeyTimes, are adjacent).
-      range_first = track.first_key;
-      range_count = track.num_keys;
-      const float* times = all_times + track.first_key;
-      const uint32_t n = track.num_keys;
-      if (n == 1 || !(t > times[0])) {
-        range_hold = true;
-        range_key = 0;
-      } else if (t >= times[n - 1]) {
-        range_hold = true;
-        range_key = n - 1;
-      } else {
-        range_hold = false;
-        range_key = FindKeyInterval(times, n, t, cursors[i]);
-        range_u = (t - times[range_key]) / (times[range_key + 1] - times[range_key]);
-      }
-    }
-    cursors[i] = range_key;
-    if (range_hold) {
-      Copy(values + range_key * width, width, out);
-      continue;
-    }
-    const float u = range_u;
-    const float* key0 = values + range_key * width;
-    const float* key1 = key0 + width;
-    if (track.path == TrackPath::kRotation) {
-      batch_targets[batch.Add(key0, key1, u)] = out;
-      if (batch.full()) flush();
-    } else {
-      const float one_minus_u = 1.0f - u;
-      for (int c = 0; c < 3; ++c) out[c] = one_minus_u * key0[c] + u * key1[c];
-    }
+  const std::span<const Transform> rest = skeleton->rest_pose;
+  const KeyPoses& keys = clip->key_poses;
+  if (reference || keys.num_keys == 0) {
+    std::copy(rest.begin(), rest.end(), output.begin());
+    for (size_t i = 0; i < clip->tracks.size(); ++i) SampleOneTrack(*this, i);
+    return true;
   }
-  flush();
+  // Slots outside the key poses take the rest pose; tracks outside them are sampled after.
+  const size_t first = static_cast<size_t>(keys.first_slot);
+  const size_t end = first + static_cast<size_t>(keys.num_slots);
+  std::copy(rest.begin(), rest.begin() + first, output.begin());
+  std::copy(rest.begin() + end, rest.end(), output.begin() + end);
+  SampleKeyPoses(*this);
+  for (const uint32_t i : keys.other_tracks) SampleOneTrack(*this, i);
   return true;
 }
 

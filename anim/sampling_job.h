@@ -42,6 +42,10 @@ void SampleTrack(const Clip& clip, const Track& track, float t, uint32_t& cursor
 // Run writes every slot: animated T/R/S from the clip, the rest pose elsewhere; morph weights of
 // the mesh slot from a kWeights track when present, rest weights otherwise. It does not
 // allocate; the job owns no buffer.
+// Two arithmetics: a prepared clip (PrepareClip, done by the importer) has its key poses
+// interpolated whole (InterpolatePoses: lerp, fast slerp) and its other tracks sampled one by
+// one; `reference`, or an unprepared clip, samples every track on its own with SampleTrack
+// (exact slerp) -- what the fast form is tested against (within 1e-6 rad per rotation).
 struct SamplingJob {
   const Skeleton* skeleton = nullptr;
   const Clip* clip = nullptr;
@@ -49,6 +53,7 @@ struct SamplingJob {
   SamplingContext* context = nullptr;
   std::span<Transform> output;
   std::span<float> morph_weights;
+  bool reference = false;
 
   bool Validate() const;
   bool Run() const;  // false (and nothing written) when Validate fails

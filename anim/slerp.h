@@ -1,63 +1,45 @@
-// Exact spherical linear interpolation of unit quaternions, the short way, made cheap.
-// Used by sampling (LINEAR rotation keys) and blending (the 2-way rule and additive layers).
+// Spherical linear interpolation of unit quaternions, the short way, in two arithmetics.
+// Used by sampling (LINEAR rotation keys) and blending (the 2-way rule, crossfades, additive
+// layers).
 //
 // slerp(a, b, u) = sin((1-u)θ)/sin θ · a + sin(uθ)/sin θ · b', with b' = ±b on a's hemisphere and
-// cos θ = |a·b|. Instead of libm's acosf/sinf this evaluates θ and the two sines with fixed
-// polynomials on the only ranges slerp needs (θ in [0, π/2], arguments in [0, π/2]): the
-// result is the slerp formula to within float rounding (max error about 4e-7 against a
-// double-precision reference, see tests/anim/sampling_job_test.cc), and it is bit-identical on
-// every platform because it uses only +, *, / and sqrt (no libm, no fused multiply-add).
-// When θ < ~1e-3 rad the quaternions are treated as equal and a normalised lerp is used (its
+// cos θ = |a·b| (b is negated when a·b < 0).
+//
+// Exact (SlerpShortWay, the reference): θ and the two sines from fixed polynomials on the only
+// ranges slerp needs (θ in [0, π/2]), so the result is the slerp formula to within float rounding
+// (about 4e-7 against a double-precision reference, tests/anim/sampling_job_test.cc). When
+// θ < ~1e-3 rad the quaternions are treated as equal and a normalised lerp is used (its
 // difference from slerp there is below 1e-10).
+//
+// Fast (SlerpPolynomial, what the per-tick jobs use): the two weights directly, each a degree-7
+// polynomial in y = 1 - cos θ whose coefficients are polynomials in u² fitted once (weighted least
+// squares towards minimax over u in [0, 1] and θ in [0, π/2], tests/anim/slerp_fit_tool.cc):
+// no acos, no sine, no square root, no division per slerp, and the coefficients depend on u
+// alone, so a whole pose blended by one u shares them. Its largest angular error against exact
+// slerp is kFastSlerpMaxError over the whole input range (near-identical, near-opposite, any u;
+// tests/anim/slerp_test.cc), and its results are unit to within 1e-6.
+//
+// Both use only +, -, * (and / and sqrt for the exact form), no libm and no fused multiply-add,
+// so they are bit-identical on every platform and build type.
 #pragma once
 
 #include <cmath>
 #include <glm/gtc/quaternion.hpp>
-#include <type_traits>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
+#include "anim/simd.h"
 
 namespace posecast::anim {
 namespace slerp_detail {
 
-// The slerp arithmetic is written once, as a template over the number type: float for single
-// slerps, F4 (four SSE lanes) for batches. Both evaluate the same operations in the same order,
-// so batched and single results are bit-identical.
-inline float Select(bool mask, float if_true, float if_false) { return mask ? if_true : if_false; }
-inline float Sqrt(float x) { return std::sqrt(x); }
-
+// The slerp arithmetic is written once, as a template over the number type (anim/simd.h): float
+// for single slerps, F4 (four SSE lanes) for batches, with bit-identical results.
+using simd::Constant;
+using simd::Select;
+using simd::Sqrt;
 #if defined(__SSE2__)
-struct F4 {
-  __m128 v;
-};
-struct M4 {
-  __m128 v;  // all-ones lanes are true
-};
-inline F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
-inline F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
-inline F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
-inline F4 operator/(F4 a, F4 b) { return {_mm_div_ps(a.v, b.v)}; }
-inline M4 operator<(F4 a, F4 b) { return {_mm_cmplt_ps(a.v, b.v)}; }
-inline M4 operator>(F4 a, F4 b) { return {_mm_cmpgt_ps(a.v, b.v)}; }
-inline F4 Select(M4 m, F4 if_true, F4 if_false) {
-  return {_mm_or_ps(_mm_and_ps(m.v, if_true.v), _mm_andnot_ps(m.v, if_false.v))};
-}
-inline F4 Sqrt(F4 x) { return {_mm_sqrt_ps(x.v)}; }
+using simd::F4;
+using simd::M4;
 #endif
-
-template <class T>
-inline T Constant(float c) {
-#if defined(__SSE2__)
-  if constexpr (std::is_same_v<T, F4>) {
-    return F4{_mm_set1_ps(c)};
-  } else
-#endif
-  {
-    return T(c);
-  }
-}
 
 // acos(x) = sqrt(1-x) * AcosPolynomial(x) for x in [0, 1], Abramowitz & Stegun 4.4.46
 // (|error| <= 2e-8).
@@ -125,15 +107,6 @@ inline void SlerpLane(const T a[4], const T b[4], T u, T out[4]) {
   NormalizeLanes(SlerpLaneUnnormalized(a, b, u, out), out);
 }
 
-#if defined(__SSE2__)
-// Batched form: the normalisation is skipped when no lane needs it (the usual case), with the
-// same results as SlerpLane.
-inline void SlerpLaneSkipNormalize(const F4 a[4], const F4 b[4], F4 u, F4 out[4]) {
-  const M4 nearly_equal = SlerpLaneUnnormalized(a, b, u, out);
-  if (_mm_movemask_ps(nearly_equal.v) != 0) NormalizeLanes(nearly_equal, out);
-}
-#endif
-
 }  // namespace slerp_detail
 
 // slerp(a, b, u) the short way (b is negated when a·b < 0). a, b unit; u in [0, 1] (u = 0 gives
@@ -151,123 +124,92 @@ inline glm::quat SlerpShortWay(const glm::quat& a, const glm::quat& b, float u) 
   return q;
 }
 
-// Four slerps read from and written to quaternions (x, y, z, w floats) wherever they live: loaded
-// and transposed into lanes, slerped, transposed back and stored. out[i] may be a[i] or b[i]
-// (every load happens before any store). Same results as SlerpShortWay, lane for lane; this
-// skips the staging copies SlerpBatch needs, which cost as much as the arithmetic for AoS poses.
-inline void SlerpFour(const float* const a[4], const float* const b[4], const float u[4],
-                      float* const out[4]) {
-#if defined(__SSE2__)
-  __m128 a0 = _mm_loadu_ps(a[0]), a1 = _mm_loadu_ps(a[1]), a2 = _mm_loadu_ps(a[2]),
-         a3 = _mm_loadu_ps(a[3]);
-  __m128 b0 = _mm_loadu_ps(b[0]), b1 = _mm_loadu_ps(b[1]), b2 = _mm_loadu_ps(b[2]),
-         b3 = _mm_loadu_ps(b[3]);
-  _MM_TRANSPOSE4_PS(a0, a1, a2, a3);
-  _MM_TRANSPOSE4_PS(b0, b1, b2, b3);
-  using slerp_detail::F4;
-  const F4 qa[4] = {{a0}, {a1}, {a2}, {a3}};
-  const F4 qb[4] = {{b0}, {b1}, {b2}, {b3}};
-  F4 r[4];
-  slerp_detail::SlerpLaneSkipNormalize(qa, qb, F4{_mm_loadu_ps(u)}, r);
-  _MM_TRANSPOSE4_PS(r[0].v, r[1].v, r[2].v, r[3].v);
-  for (int i = 0; i < 4; ++i) _mm_storeu_ps(out[i], r[i].v);
-#else
-  float r[4][4];
-  for (int i = 0; i < 4; ++i) slerp_detail::SlerpLane<float>(a[i], b[i], u[i], r[i]);
-  for (int i = 0; i < 4; ++i) {
-    for (int c = 0; c < 4; ++c) out[i][c] = r[i][c];
+// Angular error bound of the fast form against exact slerp, radians of rotation (the measured
+// maximum is 3.2e-7; tests/anim/slerp_test.cc asserts this bound over the whole input range).
+inline constexpr float kFastSlerpMaxError = 1e-6f;
+
+// The fast slerp's weights for one u in [0, 1]: wa = Σ a[i] y^i and wb = Σ b[i] y^i with
+// y = 1 - |a·b|, wb negated when a·b < 0 (the short way).
+struct SlerpPolynomial {
+  static constexpr int kDegree = 7;
+  float a[kDegree + 1];
+  float b[kDegree + 1];
+};
+
+namespace slerp_detail {
+
+// sin(uθ) / (u sin θ) ≈ 1 + Σ_{i=1..7} y^i Σ_{j=0..4} kFit[i-1][j] (u²)^j, y = 1 - cos θ. The
+// constant term is exactly 1, so equal quaternions blend with weights (1 - u, u).
+inline constexpr float kFit[SlerpPolynomial::kDegree][5] = {
+    {3.333772123e-01f, -3.333938122e-01f, -1.867472747e-05f, 1.114600673e-04f, -1.033270091e-04f},
+    {1.322891414e-01f, -1.651720703e-01f, 3.343657777e-02f, -1.817268552e-03f, 1.712305471e-03f},
+    {6.546471268e-02f, -8.998479694e-02f, 2.323809266e-02f, 8.396496996e-03f, -9.632110596e-03f},
+    {-5.486586131e-03f, 9.917373769e-03f, 3.435878549e-03f, -2.655166201e-02f, 2.526547946e-02f},
+    {7.084038854e-02f, -1.064182892e-01f, 2.941052243e-02f, 3.102794476e-02f, -3.364793584e-02f},
+    {-5.313698202e-02f, 8.107569069e-02f, -2.490892820e-02f, -1.951391622e-02f, 2.231197432e-02f},
+    {2.744784020e-02f, -4.198704287e-02f, 1.509728935e-02f, 3.669815604e-03f, -5.752617493e-03f},
+};
+
+// u * (1 + Σ y^i c_i(u²)) as coefficients in y.
+inline void FitCoefficients(float u, float out[SlerpPolynomial::kDegree + 1]) {
+  const float s = u * u;
+  out[0] = u;
+  for (int i = 0; i < SlerpPolynomial::kDegree; ++i) {
+    const float* c = kFit[i];
+    out[i + 1] = u * ((((c[4] * s + c[3]) * s + c[2]) * s + c[1]) * s + c[0]);
   }
-#endif
 }
 
-// Collects slerps for SlerpFour four at a time. Flush() runs what is left (unused lanes slerp an
-// identity into a scratch quaternion).
-class SlerpQueue {
- public:
-  void Add(const float* qa, const float* qb, float weight, float* target) {
-    a_[count_] = qa;
-    b_[count_] = qb;
-    u_[count_] = weight;
-    out_[count_] = target;
-    if (++count_ == 4) {
-      SlerpFour(a_, b_, u_, out_);
-      count_ = 0;
-    }
-  }
-  void Flush() {
-    if (count_ == 0) return;
-    for (int i = count_; i < 4; ++i) {
-      a_[i] = b_[i] = kIdentity;
-      u_[i] = 0.0f;
-      out_[i] = scratch_;
-    }
-    SlerpFour(a_, b_, u_, out_);
-    count_ = 0;
-  }
+// Σ c[i] y^i by Estrin's scheme (short dependency chains), y2 = y * y, y4 = y2 * y2:
+// ((c0 + c1 y) + y2 (c2 + c3 y)) + y4 ((c4 + c5 y) + y2 (c6 + c7 y)). The four-wide form
+// (anim/interpolate.cc) instantiates it with F4, so both evaluate the same operations.
+static_assert(SlerpPolynomial::kDegree == 7);
+template <class T>
+inline T Polynomial(const T c[8], T y, T y2, T y4) {
+  const T p01 = c[0] + c[1] * y;
+  const T p23 = c[2] + c[3] * y;
+  const T p45 = c[4] + c[5] * y;
+  const T p67 = c[6] + c[7] * y;
+  return (p01 + y2 * p23) + y4 * (p45 + y2 * p67);
+}
 
- private:
-  static constexpr float kIdentity[4] = {0.0f, 0.0f, 0.0f, 1.0f};
-  const float* a_[4];
-  const float* b_[4];
-  alignas(16) float u_[4];
-  float* out_[4];
-  float scratch_[4];
-  int count_ = 0;
-};
+}  // namespace slerp_detail
 
-// Many independent slerps at once, structure-of-arrays (x, y, z, w rows), for the per-tick
-// loops; four lanes at a time with SSE2. Same results as SlerpShortWay, lane for lane.
-struct SlerpBatch {
-  static constexpr int kCapacity = 32;  // a multiple of 4
-  alignas(16) float a[4][kCapacity];
-  alignas(16) float b[4][kCapacity];
-  alignas(16) float u[kCapacity];
-  alignas(16) float out[4][kCapacity];
-  int count = 0;
+inline SlerpPolynomial MakeSlerpPolynomial(float u) {
+  SlerpPolynomial p;
+  slerp_detail::FitCoefficients(1.0f - u, p.a);
+  slerp_detail::FitCoefficients(u, p.b);
+  return p;
+}
 
-  bool full() const { return count == kCapacity; }
-  // Appends slerp(qa, qb, weight) from x,y,z,w arrays; returns its lane.
-  int Add(const float* qa, const float* qb, float weight) {
-    const int lane = count++;
-    for (int c = 0; c < 4; ++c) {
-      a[c][lane] = qa[c];
-      b[c][lane] = qb[c];
-    }
-    u[lane] = weight;
-    return lane;
-  }
-  // out[.][i] = slerp(a[.][i], b[.][i], u[i]) for i < count.
-  void Run() {
-#if defined(__SSE2__)
-    // Pad to whole vectors with identity slerps so no lane reads an unset value.
-    for (int i = count; i % 4 != 0; ++i) {
-      for (int c = 0; c < 4; ++c) a[c][i] = b[c][i] = c == 3 ? 1.0f : 0.0f;
-      u[i] = 0.0f;
-    }
-    using slerp_detail::F4;
-    for (int i = 0; i < count; i += 4) {
-      const F4 qa[4] = {{_mm_load_ps(&a[0][i])},
-                        {_mm_load_ps(&a[1][i])},
-                        {_mm_load_ps(&a[2][i])},
-                        {_mm_load_ps(&a[3][i])}};
-      const F4 qb[4] = {{_mm_load_ps(&b[0][i])},
-                        {_mm_load_ps(&b[1][i])},
-                        {_mm_load_ps(&b[2][i])},
-                        {_mm_load_ps(&b[3][i])}};
-      F4 r[4];
-      slerp_detail::SlerpLaneSkipNormalize(qa, qb, F4{_mm_load_ps(&u[i])}, r);
-      for (int c = 0; c < 4; ++c) _mm_store_ps(&out[c][i], r[c].v);
-    }
-#else
-    for (int i = 0; i < count; ++i) {
-      const float qa[4] = {a[0][i], a[1][i], a[2][i], a[3][i]};
-      const float qb[4] = {b[0][i], b[1][i], b[2][i], b[3][i]};
-      float r[4];
-      slerp_detail::SlerpLane<float>(qa, qb, u[i], r);
-      for (int c = 0; c < 4; ++c) out[c][i] = r[c];
-    }
-#endif
-  }
-};
+// The fast slerp of one pair, x, y, z, w arrays (out may be a or b). The dot product is summed
+// as (x x' + z z') + (y y' + w w'), the order the four-wide form (anim/interpolate.cc) gets
+// from its transposes, so single and batched results are bit-identical.
+inline void SlerpFast(const float a[4], const float b[4], const SlerpPolynomial& p, float out[4]) {
+  const float d = (a[0] * b[0] + a[2] * b[2]) + (a[1] * b[1] + a[3] * b[3]);
+  const bool negative = d < 0.0f;
+  const float y = 1.0f - (negative ? -d : d);
+  const float y2 = y * y;
+  const float y4 = y2 * y2;
+  const float wa = slerp_detail::Polynomial(p.a, y, y2, y4);
+  const float wb_abs = slerp_detail::Polynomial(p.b, y, y2, y4);
+  const float wb = negative ? -wb_abs : wb_abs;
+  const float r[4] = {wa * a[0] + wb * b[0], wa * a[1] + wb * b[1], wa * a[2] + wb * b[2],
+                      wa * a[3] + wb * b[3]};
+  for (int c = 0; c < 4; ++c) out[c] = r[c];
+}
+
+inline glm::quat SlerpFast(const glm::quat& a, const glm::quat& b, float u) {
+  const float qa[4] = {a.x, a.y, a.z, a.w};
+  const float qb[4] = {b.x, b.y, b.z, b.w};
+  float r[4];
+  SlerpFast(qa, qb, MakeSlerpPolynomial(u), r);
+  glm::quat q;
+  q.x = r[0];
+  q.y = r[1];
+  q.z = r[2];
+  q.w = r[3];
+  return q;
+}
 
 }  // namespace posecast::anim

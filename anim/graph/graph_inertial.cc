@@ -38,19 +38,24 @@ glm::quat QuatExp(const glm::vec3& r) {
   return glm::quat(std::cos(0.5f * angle), k * r.x, k * r.y, k * r.z);
 }
 
-// Quintic from (x0, v0) at 0 to (0, 0, 0) at `length` (Bollo, "Inertialization", GDC 2016:
-// a0 = (-8 v0 L - 20 x0) / L^2), per component.
-glm::vec3 Quintic(const glm::vec3& x0, const glm::vec3& v0, double length, double t) {
-  glm::vec3 x;
-  const double L = length;
-  for (int c = 0; c < 3; ++c) {
-    const double p = x0[c], v = v0[c];
-    const double a0 = (-8.0 * v * L - 20.0 * p) / (L * L);
-    const double A = (v * L + 4.0 * p) / (L * L * L * L * L);
-    const double B = -(4.0 * v * L + 15.0 * p) / (L * L * L * L);
-    const double C = (6.0 * v * L + 20.0 * p) / (L * L * L);
-    x[c] = static_cast<float>((((((A * t + B) * t + C) * t) + 0.5 * a0) * t + v) * t + p);
+// Quintic from (x0, v0) at 0 to (0, 0, 0) with zero velocity and acceleration at `length` L
+// (Bollo, "Inertialization", GDC 2016: a0 = (-8 v0 L - 20 x0) / L^2), per component. It is
+// linear in (x0, v0): with s = t / L, x(t) = x0 (1 - 10 s^2 + 20 s^3 - 15 s^4 + 4 s^5) +
+// v0 t (1 - s)^4, two weights taken once per tick for every slot.
+struct QuinticWeights {
+  double kp, kv;
+  QuinticWeights(double length, double t) {
+    const double s = t / length;
+    const double s2 = s * s;
+    const double q = (1.0 - s) * (1.0 - s);
+    kp = 1.0 + s2 * (-10.0 + s * (20.0 + s * (-15.0 + 4.0 * s)));
+    kv = t * q * q;
   }
+};
+
+glm::vec3 Quintic(const glm::vec3& x0, const glm::vec3& v0, const QuinticWeights& k) {
+  glm::vec3 x;
+  for (int c = 0; c < 3; ++c) x[c] = static_cast<float>(x0[c] * k.kp + v0[c] * k.kv);
   return x;
 }
 
@@ -152,9 +157,10 @@ void GraphInstance::Inertialize(int slot, std::span<anim::Transform> pose) {
     if (st.tau + kTimeTolerance >= st.length) {
       st.phase = InertialState::kIdle;
     } else {
+      const QuinticWeights k(st.length, st.tau);
       for (size_t s = 0; s < n; ++s) {
-        const glm::vec3 r = Quintic(st.x0[2 * s], st.v0[2 * s], st.length, st.tau);
-        const glm::vec3 t = Quintic(st.x0[2 * s + 1], st.v0[2 * s + 1], st.length, st.tau);
+        const glm::vec3 r = Quintic(st.x0[2 * s], st.v0[2 * s], k);
+        const glm::vec3 t = Quintic(st.x0[2 * s + 1], st.v0[2 * s + 1], k);
         pose[s].rotation = glm::normalize(QuatExp(r) * pose[s].rotation);
         pose[s].translation += t;
       }

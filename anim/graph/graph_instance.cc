@@ -234,6 +234,39 @@ EvalContext GraphInstance::Context(const ActiveState* active, uint64_t* consumed
 
 void GraphInstance::Advance(int ticks) {
   const GraphDef& g = *graph_;
+  // A tick reads and writes this object and some twenty small per-instance arrays, one after
+  // the other. With thousands of instances they are out of cache, and each would be a cache
+  // miss waiting on the one before; asking for all of them first lets the misses overlap. The
+  // arrays reached through another one (inertial histories, key cursors) come last.
+  for (size_t line = 0; line < sizeof(*this); line += 64) {
+    __builtin_prefetch(reinterpret_cast<const char*>(this) + line, 1);
+  }
+  const auto fetch = [](const auto& v, size_t lines = 1) {
+    const char* p = reinterpret_cast<const char*>(v.data());
+    const char* end = p + std::min(lines * 64, v.size() * sizeof(v[0]));
+    for (; p < end; p += 64) __builtin_prefetch(p, 1);
+  };
+  fetch(values_);
+  fetch(targets_);
+  fetch(machines_, 8);
+  fetch(transitions_this_tick_);
+  fetch(inertial_index_);
+  fetch(inertial_, 8);
+  fetch(sampling_);
+  fetch(blend_weights_);
+  fetch(blend_layers_);
+  const size_t pose_lines = (static_cast<size_t>(skeleton_->num_slots()) * 40 + 63) / 64;
+  fetch(pose_pool_, pose_lines);  // the accumulated pose
+  fetch(models_, 64);
+  fetch(palette_, 64);
+  fetch(override_set_);
+  fetch(target_slots_);
+  fetch(ik_reports_);
+  fetch(layer_weights_);
+  fetch(report_count_);
+  fetch(reported_);
+  for (const InertialState& st : inertial_) fetch(st.out[1], pose_lines);  // rewritten this tick
+  for (const anim::SamplingContext& context : sampling_) fetch(context.cursors);
   ticks = std::max(ticks, 1);
   const int64_t tick = next_tick_ + ticks - 1;
   next_tick_ = tick + 1;
@@ -443,8 +476,7 @@ bool GraphInstance::EvaluateTransitions(int slot, int64_t tick) {
     uint64_t consumed = 0;
     if (!tr.when.empty() && !tr.when.EvaluateBool(Context(&top, &consumed))) continue;
     // Stack full: a crossfade waits (a cut or an inertializing transition settles the stack).
-    if (m.count == kMaxActiveStates && tr.duration > 0.0 &&
-        tr.mode == TransitionMode::kCrossfade) {
+    if (m.count == kMaxActiveStates && tr.duration > 0.0 && tr.mode == TransitionMode::kCrossfade) {
       return false;
     }
     pending_triggers_ &= ~consumed;

@@ -42,8 +42,8 @@ struct MachineState {
 struct InertialState {
   enum Phase : uint8_t { kIdle, kExtrapolating, kDecaying };
   uint8_t phase = kIdle;
-  int16_t transition = -1;  // sorted index of the inertializing transition that is running
-  int64_t fire_tick = -1;   // tick it fired
+  int16_t transition = -1;         // sorted index of the inertializing transition that is running
+  int64_t fire_tick = -1;          // tick it fired
   int64_t out_tick[2] = {-1, -1};  // ticks of out[0] (last output) and out[1] (the one before)
   int64_t target_tick = -1;        // tick of `target` (kExtrapolating)
   double duration = 0.0;           // transition duration, from the fire tick
@@ -51,8 +51,8 @@ struct InertialState {
   double length = 0.0;             // quintic length (kDecaying)
   double tau = 0.0;                // seconds into the quintic
   std::vector<anim::Transform> out[2];
-  std::vector<anim::Transform> target;    // the new state's pose on the fire tick
-  std::vector<glm::vec3> x0, v0;          // offset and its velocity at tau 0, per slot (r, t)
+  std::vector<anim::Transform> target;  // the new state's pose on the fire tick
+  std::vector<glm::vec3> x0, v0;        // offset and its velocity at tau 0, per slot (r, t)
   // Not state (not snapshotted): the request made by this tick's transition, the tick last
   // evaluated (a slot evaluated twice in one tick gives the same output).
   int64_t request_tick = -1;
@@ -158,6 +158,11 @@ class GraphInstance {
   };
   const IkReport& ik_report(int node) const { return ik_reports_[node]; }
 
+  // Jobs of the last tick that refused their input (0 normally): a sampling or blending job
+  // whose weight or time an expression made NaN (its pose falls back to the rest pose), a
+  // palette whose mesh node a clip scaled to zero (the last palette stays).
+  int failed_jobs() const { return failed_jobs_; }
+
   // FNV-1a 64 over the palette: per joint in skin order, its 3x4 (top three rows of each column,
   // column by column) as float32 little-endian bytes.
   uint64_t PoseHash() const;
@@ -177,8 +182,9 @@ class GraphInstance {
   void ApplyChannels(std::span<anim::Transform> pose);
   bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
   void EvaluatePose();
+  bool PassesThrough(int slot) const;
   void ApplyJointOverrides(std::span<anim::Transform> pose);
-  void InitIk();  // graph_ik.cc: sizes the IK buffers (constructor)
+  void InitIk();                                  // graph_ik.cc: sizes the IK buffers (constructor)
   void ApplyIk(std::span<anim::Transform> pose);  // graph_ik.cc; models_ must be FK of pose
   bool ResolvePoint(const IkPointSource& source, glm::vec3* out) const;
   void StepMachine(int slot, int64_t tick, int ticks);
@@ -195,6 +201,7 @@ class GraphInstance {
                          std::span<const anim::Transform> underlay, std::span<anim::Transform> out,
                          int scratch);
   void SampleClip(int clip, double cycles, std::span<anim::Transform> out);
+  void FailedJob(std::span<anim::Transform> out);  // counts it; out = the rest pose
   int BlendWeights(const Motion& motion);
   void ReportMachine(int slot, float weight, int layer);
   void SortEvents();
@@ -214,18 +221,18 @@ class GraphInstance {
   std::vector<int> transitions_this_tick_;  // per machine slot
   std::vector<int> inertial_index_;         // per machine slot: index into inertial_, or -1
   std::vector<InertialState> inertial_;
-  int advance_ticks_ = 1;                   // ticks covered by the Advance being evaluated
-  std::vector<JointOverride> overrides_;    // per skeleton slot
-  std::vector<uint8_t> override_set_;       // per skeleton slot: 1 when overrides_[s] applies
+  int advance_ticks_ = 1;                 // ticks covered by the Advance being evaluated
+  std::vector<JointOverride> overrides_;  // per skeleton slot
+  std::vector<uint8_t> override_set_;     // per skeleton slot: 1 when overrides_[s] applies
   struct TargetSlot {
     glm::vec3 target{0.0f};
     float weight = 0.0f;
     uint8_t set = 0;
   };
-  std::vector<TargetSlot> target_slots_;  // per GraphDef::target_slots
-  std::vector<glm::quat> ik_warm_;        // chain nodes' last full-weight solutions
-  std::vector<IkReport> ik_reports_;      // per IK node
-  std::vector<glm::mat4> ik_joints_;      // scratch: one chain's model matrices
+  std::vector<TargetSlot> target_slots_;   // per GraphDef::target_slots
+  std::vector<glm::quat> ik_warm_;         // chain nodes' last full-weight solutions
+  std::vector<IkReport> ik_reports_;       // per IK node
+  std::vector<glm::mat4> ik_joints_;       // scratch: one chain's model matrices
   std::vector<glm::quat> ik_corrections_;  // scratch: one chain's corrections
 
   std::vector<anim::Transform> pose_pool_;       // graph.pose_buffers poses
@@ -234,6 +241,7 @@ class GraphInstance {
   std::vector<anim::BlendLayer> blend_layers_;  // blend-space inputs
   std::vector<glm::mat4> models_;
   std::vector<glm::mat4> palette_;
+  int failed_jobs_ = 0;
 
   std::vector<GraphEvent> events_;
   size_t num_events_ = 0;

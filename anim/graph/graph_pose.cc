@@ -1,11 +1,15 @@
-// Pose evaluation of a GraphInstance: sample each layer's machine, crossfade stacked states by
-// slerp, compose layers (override or additive, per-joint mask), FK, palettes, hash, reports.
+// Pose evaluation of a GraphInstance: sample each layer's machine, crossfade stacked states,
+// compose layers (override or additive, per-joint mask), FK, palettes, hash, reports. Every job
+// result is checked: a job that refuses its input (a weight an expression made NaN, a clip that
+// scales the mesh node to zero) is counted in failed_jobs() and its output falls back to the
+// rest pose (sampling, blending) or keeps the last palette.
 #include <algorithm>
 #include <cstring>
 
 #include "anim/blending_job.h"
 #include "anim/graph/clip_time.h"
 #include "anim/graph/graph_instance.h"
+#include "anim/interpolate.h"
 #include "anim/local_to_model_job.h"
 #include "anim/palette_job.h"
 #include "anim/slerp.h"
@@ -13,13 +17,39 @@
 namespace posecast::graph {
 namespace {
 
-// a -> b by u in [0, 1]: lerp for translation and scale, the short-way slerp for rotation.
+// a -> b by u in (0, 1) for one slot: lerp for translation and scale, the exact short-way slerp
+// for rotation (slots whose weight differs from their neighbours', so no shared polynomial).
 anim::Transform Crossfade(const anim::Transform& a, const anim::Transform& b, float u) {
   anim::Transform r;
   r.translation = a.translation + (b.translation - a.translation) * u;
   r.rotation = anim::SlerpShortWay(a.rotation, b.rotation, u);
   r.scale = a.scale + (b.scale - a.scale) * u;
   return r;
+}
+
+// Layer and channel weights come from expressions: clamped to [0, 1], NaN counts as 0.
+float UnitWeight(float w) { return w > 0.0f ? std::min(w, 1.0f) : 0.0f; }
+
+// Override composition, acc = crossfade(acc, layer, weight * mask[s]) per slot: 0 keeps acc, 1
+// takes the layer's pose exactly, and without a mask the whole pose crossfades by one weight.
+void ComposeOverride(std::span<anim::Transform> acc, std::span<const anim::Transform> layer,
+                     float weight, std::span<const float> mask) {
+  if (mask.empty()) {
+    if (weight >= 1.0f) {
+      std::copy(layer.begin(), layer.end(), acc.begin());
+    } else if (weight > 0.0f) {
+      anim::InterpolatePoses(acc, layer, weight, acc);
+    }
+    return;
+  }
+  for (size_t s = 0; s < acc.size(); ++s) {
+    const float w = weight * mask[s];
+    if (w >= 1.0f) {
+      acc[s] = layer[s];
+    } else if (w > 0.0f) {
+      acc[s] = Crossfade(acc[s], layer[s], w);
+    }
+  }
 }
 
 }  // namespace
@@ -33,6 +63,12 @@ std::span<const anim::Transform> GraphInstance::local_pose() const {
   return std::span<const anim::Transform>(pose_pool_.data(), skeleton_->num_slots());
 }
 
+void GraphInstance::FailedJob(std::span<anim::Transform> out) {
+  ++failed_jobs_;
+  const std::span<const anim::Transform> rest = skeleton_->rest_pose;
+  std::copy(rest.begin(), rest.end(), out.begin());
+}
+
 void GraphInstance::SampleClip(int clip, double cycles, std::span<anim::Transform> out) {
   const ClipDef& c = graph_->clips[clip];
   const double normalized = WrapNormalized(c.loop, cycles + c.cycle_offset);
@@ -42,7 +78,7 @@ void GraphInstance::SampleClip(int clip, double cycles, std::span<anim::Transfor
   job.time = static_cast<float>(c.start_time + normalized * c.duration);
   job.context = &sampling_[clip];
   job.output = out;
-  job.Run();
+  if (!job.Run()) FailedJob(out);
 }
 
 void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
@@ -64,11 +100,12 @@ void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
     case MotionKind::kBlend1D:
     case MotionKind::kBlend2D: {
       BlendWeights(motion);
+      // The first sample is taken straight into `out`, which the blend may overwrite in place.
       int used = 0;
       for (size_t i = 0; i < motion.samples.size(); ++i) {
         if (blend_weights_[i] <= 0.0f) continue;
         const ClipDef& clip = g.clips[motion.samples[i].clip];
-        std::span<anim::Transform> pose = Buffer(scratch + used);
+        std::span<anim::Transform> pose = used == 0 ? out : Buffer(scratch + used - 1);
         SampleClip(motion.samples[i].clip,
                    PhaseToClipCycles(clip, motion.marker_sync, active.phase), pose);
         blend_layers_[used].pose = pose;
@@ -79,7 +116,7 @@ void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
       job.layers = std::span<const anim::BlendLayer>(blend_layers_.data(), used);
       job.rest_pose = skeleton_->rest_pose;
       job.output = out;
-      job.Run();
+      if (!job.Run()) FailedJob(out);
       return;
     }
   }
@@ -98,63 +135,89 @@ void GraphInstance::EvaluateMachinePose(int slot, std::span<const anim::Transfor
   for (int i = 1; i < m.count; ++i) {
     std::span<anim::Transform> incoming = Buffer(scratch);
     EvaluateStatePose(slot, m.stack[i], underlay, incoming, scratch + 1);
-    const float u = m.stack[i].fade_weight;
-    for (size_t s = 0; s < out.size(); ++s) out[s] = Crossfade(out[s], incoming[s], u);
+    anim::InterpolatePoses(out, incoming, m.stack[i].fade_weight, out);
   }
   if (inertial_index_[slot] >= 0) Inertialize(slot, out);
 }
 
+// True when the machine in `slot` outputs its underlay unchanged this tick: one empty state
+// and no inertialization running or starting (Inertialize then only records the output).
+bool GraphInstance::PassesThrough(int slot) const {
+  const MachineState& m = machines_[slot];
+  if (m.count != 1) return false;
+  const MachineSlotDef& slot_def = graph_->machine_slots[slot];
+  if (graph_->machines[slot_def.machine].states[m.stack[0].state].motion.kind !=
+      MotionKind::kEmpty) {
+    return false;
+  }
+  const int index = inertial_index_[slot];
+  if (index < 0) return true;
+  const InertialState& st = inertial_[index];
+  const int64_t tick = next_tick_ - 1;
+  return st.phase == InertialState::kIdle && st.request_tick != tick && st.eval_tick != tick;
+}
+
 void GraphInstance::EvaluatePose() {
   const GraphDef& g = *graph_;
+  failed_jobs_ = 0;
   std::span<anim::Transform> accumulated = Buffer(0);
   std::span<anim::Transform> layer_pose = Buffer(1);
   const std::span<const anim::Transform> rest = skeleton_->rest_pose;
-  std::copy(rest.begin(), rest.end(), accumulated.begin());
   const EvalContext ctx = Context(nullptr, nullptr);
+  bool started = false;  // accumulated holds the rest pose or more
   for (size_t l = 0; l < g.layers.size(); ++l) {
     const LayerDef& layer = g.layers[l];
-    const float weight = std::clamp(layer.weight.EvaluateNumber(ctx), 0.0f, 1.0f);
+    const float weight = UnitWeight(layer.weight.EvaluateNumber(ctx));
     layer_weights_[l] = weight;
     report_count_[l] = 0;
     ReportMachine(g.layer_slot[l], 1.0f, static_cast<int>(l));
+    if (!started && !layer.additive && layer.mask.empty() && weight >= 1.0f) {
+      // A full-weight base layer over the rest pose: its machine writes the accumulation itself.
+      EvaluateMachinePose(g.layer_slot[l], rest, accumulated, 2);
+      started = true;
+      continue;
+    }
+    if (!started) std::copy(rest.begin(), rest.end(), accumulated.begin());
+    started = true;
+    if (!layer.additive && PassesThrough(g.layer_slot[l])) {
+      // Its output would be the accumulation itself (crossfading a pose with itself leaves it):
+      // only the inertializer records it, as this layer's last output.
+      if (inertial_index_[g.layer_slot[l]] >= 0) Inertialize(g.layer_slot[l], accumulated);
+      continue;
+    }
     const std::span<const anim::Transform> underlay =
         layer.additive ? rest : std::span<const anim::Transform>(accumulated);
     EvaluateMachinePose(g.layer_slot[l], underlay, layer_pose, 2);
-    for (size_t s = 0; s < accumulated.size(); ++s) {
-      const float w = layer.mask.empty() ? weight : weight * layer.mask[s];
-      if (w <= 0.0f) continue;
-      anim::Transform& a = accumulated[s];
-      const anim::Transform& p = layer_pose[s];
-      if (!layer.additive) {
-        a = Crossfade(a, p, w);
-        continue;
-      }
-      // Additive: the layer's difference from the rest pose, applied at weight w (the rule of
-      // blending_job.h): t += w*d.t, r = r * slerp(1, d.r, w), s *= mix(1, d.s, w).
-      const anim::Transform& r = rest[s];
-      a.translation += (p.translation - r.translation) * w;
-      const glm::quat delta = glm::conjugate(r.rotation) * p.rotation;
-      a.rotation = glm::normalize(a.rotation *
-                                  anim::SlerpShortWay(glm::quat(1.0f, 0.0f, 0.0f, 0.0f), delta, w));
-      for (int c = 0; c < 3; ++c) {
-        const float d = r.scale[c] != 0.0f ? p.scale[c] / r.scale[c] : 1.0f;
-        a.scale[c] *= 1.0f + (d - 1.0f) * w;
-      }
+    if (!layer.additive) {
+      ComposeOverride(accumulated, layer_pose, weight, layer.mask);
+      continue;
     }
+    // Additive: the layer's difference from the rest pose, applied at weight * mask[s] by the
+    // BlendingJob's additive rule (blending_job.h).
+    anim::ComputeAdditiveDelta(layer_pose, rest, layer_pose);
+    const anim::BlendLayer base[1] = {{accumulated, 1.0f, {}, {}}};
+    const anim::BlendLayer delta[1] = {{layer_pose, weight, layer.mask, {}}};
+    anim::BlendingJob job;
+    job.layers = base;
+    job.additive_layers = delta;
+    job.rest_pose = rest;
+    job.output = accumulated;
+    if (!job.Run()) FailedJob(accumulated);
   }
+  if (!started) std::copy(rest.begin(), rest.end(), accumulated.begin());
   ApplyChannels(accumulated);
   ApplyJointOverrides(accumulated);
   anim::LocalToModelJob fk;
   fk.skeleton = skeleton_;
   fk.input = accumulated;
   fk.output = models_;
-  fk.Run();
+  if (!fk.Run()) ++failed_jobs_;
   ApplyIk(accumulated);  // IK nodes, after overrides; keeps models_ up to date
   anim::PaletteJob palette;
   palette.skeleton = skeleton_;
   palette.models = models_;
   palette.palette = palette_;
-  palette.Run();
+  if (!palette.Run()) ++failed_jobs_;
 }
 
 // Direct joint overrides, parents first. A model-space override is converted to local against

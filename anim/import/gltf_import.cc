@@ -70,7 +70,8 @@ struct Importer {
   static Transform Decompose(const std::vector<double>& m) {
     glm::mat4 matrix;
     for (int c = 0; c < 4; ++c) {
-      for (int r = 0; r < 4; ++r) matrix[c][r] = static_cast<float>(m[static_cast<size_t>(c * 4 + r)]);
+      for (int r = 0; r < 4; ++r)
+        matrix[c][r] = static_cast<float>(m[static_cast<size_t>(c * 4 + r)]);
     }
     Transform t;
     t.translation = glm::vec3(matrix[3]);
@@ -147,20 +148,20 @@ struct Importer {
         if (std::fabs(len - 1.0) > kUnitTolerance) {
           warnings->push_back(path + ".rotation: not unit length (renormalised)");
         }
-        node.rest.rotation = glm::quat(static_cast<float>(rotation[3] / len),
-                                       static_cast<float>(rotation[0] / len),
-                                       static_cast<float>(rotation[1] / len),
-                                       static_cast<float>(rotation[2] / len));
+        node.rest.rotation =
+            glm::quat(static_cast<float>(rotation[3] / len), static_cast<float>(rotation[0] / len),
+                      static_cast<float>(rotation[1] / len), static_cast<float>(rotation[2] / len));
       }
     }
     // Parents: each node has at most one; then walk up from every node to find cycles.
     for (size_t i = 0; i < count; ++i) {
       for (int child : nodes[i].children) {
         if (nodes[static_cast<size_t>(child)].parent >= 0) {
-          return Fail(Path("nodes", i) + ".children: node " + std::to_string(child) +
-                      " already has parent " +
-                      std::to_string(nodes[static_cast<size_t>(child)].parent) +
-                      (nodes[static_cast<size_t>(child)].parent == static_cast<int>(i) ? " (listed twice)" : ""));
+          return Fail(
+              Path("nodes", i) + ".children: node " + std::to_string(child) +
+              " already has parent " + std::to_string(nodes[static_cast<size_t>(child)].parent) +
+              (nodes[static_cast<size_t>(child)].parent == static_cast<int>(i) ? " (listed twice)"
+                                                                               : ""));
         }
         nodes[static_cast<size_t>(child)].parent = static_cast<int>(i);
       }
@@ -417,7 +418,8 @@ struct Importer {
       s.source_nodes.push_back(n);
       s.rest_pose.push_back(node.rest);
     }
-    for (int j : joints) s.joint_slots.push_back(static_cast<int16_t>(slot_of[static_cast<size_t>(j)]));
+    for (int j : joints)
+      s.joint_slots.push_back(static_cast<int16_t>(slot_of[static_cast<size_t>(j)]));
     s.inverse_binds = inverse_binds;
     rig->mesh_node = mesh_node;
     if (mesh_node >= 0) {
@@ -428,8 +430,8 @@ struct Importer {
       s.rest_morph_weights = mesh.default_weights;
       if (!node.weights.empty()) {
         if (node.weights.size() != mesh.default_weights.size()) {
-          return Fail(Path("nodes", static_cast<size_t>(mesh_node)) + ".weights: " +
-                      std::to_string(node.weights.size()) + " weights for " +
+          return Fail(Path("nodes", static_cast<size_t>(mesh_node)) +
+                      ".weights: " + std::to_string(node.weights.size()) + " weights for " +
                       std::to_string(mesh.default_weights.size()) + " morph targets");
         }
         for (size_t i = 0; i < node.weights.size(); ++i) {
@@ -463,6 +465,7 @@ struct Importer {
       if (std::string problem = clip.Validate(s); !problem.empty()) {
         return Fail(path + ": internal: " + problem);
       }
+      PrepareClip(clip, s);  // shared key times and key poses for the SamplingJob
       rig->clips.push_back(std::move(clip));
     }
     return true;
@@ -511,12 +514,13 @@ struct Importer {
           return Fail(path + ".inverseBindMatrices: must be a MAT4 FLOAT accessor");
         }
         if (a.count < joints.size()) {
-          return Fail(path + ".inverseBindMatrices: " + std::to_string(a.count) +
-                      " matrices for " + std::to_string(joints.size()) + " joints");
+          return Fail(path + ".inverseBindMatrices: " + std::to_string(a.count) + " matrices for " +
+                      std::to_string(joints.size()) + " joints");
         }
         for (size_t j = 0; j < joints.size(); ++j) {
           for (int e = 0; e < 16; ++e) {
-            inverse_binds[j][e / 4][e % 4] = static_cast<float>(a.values[j * 16 + static_cast<size_t>(e)]);
+            inverse_binds[j][e / 4][e % 4] =
+                static_cast<float>(a.values[j * 16 + static_cast<size_t>(e)]);
           }
         }
       }
@@ -530,8 +534,8 @@ struct Importer {
         const Mesh& mesh = meshes[static_cast<size_t>(nodes[n].mesh)];
         for (size_t p = 0; p < mesh.primitives.size(); ++p) {
           const Primitive& prim = mesh.primitives[p];
-          const std::string ppath = Path(Path(Path("meshes", static_cast<size_t>(nodes[n].mesh)),
-                                              "primitives"), p);
+          const std::string ppath =
+              Path(Path(Path("meshes", static_cast<size_t>(nodes[n].mesh)), "primitives"), p);
           if (prim.joints.empty()) {
             return Fail(ppath + ": skinned by nodes[" + std::to_string(n) +
                         "] but has no JOINTS_0/WEIGHTS_0");
@@ -541,8 +545,8 @@ struct Importer {
               for (uint32_t joint : prim.joints[set][v]) {
                 if (joint >= joints.size()) {
                   return Fail(ppath + ".attributes.JOINTS_" + std::to_string(set) + ": vertex " +
-                              std::to_string(v) + " uses joint " + std::to_string(joint) +
-                              ", " + path + " has " + std::to_string(joints.size()) + " joints");
+                              std::to_string(v) + " uses joint " + std::to_string(joint) + ", " +
+                              path + " has " + std::to_string(joints.size()) + " joints");
                 }
               }
             }

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
+#include <vector>
 
 #include "anim/graph/blend_space.h"
 #include "anim/graph/default_graph.h"
@@ -246,6 +248,54 @@ TEST(GraphRuntime, TwoRunsGiveIdenticalPoses) {
   EXPECT_EQ(first, second);
   // The pose really changes over the run (the hash is not a constant).
   EXPECT_NE(first[5], first[100]);
+}
+
+// A job that refuses its input is counted, not ignored: here a clip scales the hips, and the
+// mesh node below them, to zero at its end, so the palette (inverse of the mesh's world) cannot
+// be built on that tick and the last palette stays.
+TEST(GraphRuntime, AJobThatRefusesItsInputIsCountedAndKeepsTheLastPalette) {
+  auto rig = std::make_shared<Rig>(*testing::MakeTestRig());
+  rig->skeleton.mesh_slot = 4;  // the leg, below the hips
+  anim::Clip shrink;
+  shrink.name = "shrink";
+  shrink.end_time = 1.0f;
+  anim::Track track;
+  track.slot = 1;
+  track.path = anim::TrackPath::kScale;
+  track.interpolation = anim::Interpolation::kLinear;
+  track.width = 3;
+  track.num_keys = 2;
+  shrink.tracks.push_back(track);
+  shrink.times = {0.0f, 1.0f};
+  shrink.values = {1.0f, 1.0f, 1.0f, 0.0f, 0.0f, 0.0f};
+  ASSERT_EQ(shrink.Validate(rig->skeleton), "");
+  rig->clips.push_back(shrink);
+  LoadResult result = LoadGraph(R"toml(
+rig = "test"
+[clips.shrink]
+source = "shrink"
+loop = "once"
+[[layers]]
+name = "base"
+machine = "base"
+[machines.base]
+entry = "s"
+[machines.base.states.s]
+clip = "shrink"
+)toml",
+                                "shrink.graph.toml", rig);
+  ASSERT_NE(result.graph, nullptr) << (result.problems.empty() ? "" : result.problems[0]);
+  GraphInstance instance(result.graph);
+  std::vector<glm::mat4> last;
+  for (int k = 0; k < 60; ++k) {  // the clip ends at tick 60 (1 s)
+    instance.Tick();
+    EXPECT_EQ(instance.failed_jobs(), 0) << k;
+    last.assign(instance.palette().begin(), instance.palette().end());
+  }
+  instance.Tick();
+  EXPECT_EQ(instance.failed_jobs(), 1);
+  ASSERT_EQ(instance.palette().size(), last.size());
+  for (size_t j = 0; j < last.size(); ++j) EXPECT_EQ(instance.palette()[j], last[j]) << j;
 }
 
 }  // namespace

@@ -147,7 +147,7 @@ TEST(GraphTool, RunPrintsExactlyOneJsonLinePerTick) {
 // in a Release build and copying the last line's pose_hash; Debug, Release and ASan builds must
 // all reproduce it (-ffp-contract=off, no fast-math, fixed accumulation order). Change it only
 // with a commit note saying why the poses changed.
-constexpr const char* kRecordedFinalHash = "71ef99f0727c7814";
+constexpr const char* kRecordedFinalHash = "e45a15fed89bace0";
 
 TEST(GraphTool, PoseHashesMatchInProcessRunAndTheRecordedConstant) {
   const RunResult r = RunTool("graph run default --ticks 240 --inputs " + InputsFile());

@@ -1,5 +1,5 @@
 # glTF importer tests (anim/import/) and the `posecast eval` CLI contract.
-foreach(name import_assets import_interpolation import_errors)
+foreach(name import_assets import_interpolation import_errors fast_path_assets)
   posecast_add_test(anim_${name}_test SOURCES "${CMAKE_CURRENT_LIST_DIR}/${name}_test.cc"
                     LIBS posecast::anim_import posecast::anim nlohmann_json::nlohmann_json)
 endforeach()

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <glm/gtc/matrix_transform.hpp>
 #include <vector>
 
+#include "anim/affine.h"
 #include "tests/anim/runtime_test_rigs.h"
 
 namespace posecast::anim {
@@ -123,6 +126,43 @@ TEST(LocalToModel, EqualsTheProductOfLocalMatrices) {
       for (int r = 0; r < 4; ++r) {
         EXPECT_NEAR(models[static_cast<size_t>(i)][c][r], expected[c][r], 1e-5f)
             << "slot " << i << " [" << c << "][" << r << "]";
+      }
+    }
+  }
+}
+
+// The job converts four slots at a time and keeps the previous slot's matrix in registers; the
+// result is MultiplyByTrs of each slot's parent result (what the graph's IK uses for subtrees),
+// bit for bit, for every slot count (whole and partial groups of four) and any root.
+TEST(LocalToModel, EqualsMultiplyByTrsBitForBit) {
+  for (int count = 1; count <= 13; ++count) {
+    Skeleton rig = MakeBranchingRig(count);
+    std::vector<Transform> pose(rig.rest_pose);
+    for (size_t i = 0; i < pose.size(); ++i) {
+      const float f = static_cast<float>(i);
+      pose[i].rotation = AxisAngle(0.3f + 0.17f * f, {1, -0.5f * f, 0.25f}) * pose[i].rotation;
+      pose[i].scale = glm::vec3(1.0f + 0.1f * f, 0.9f, 1.2f);
+      pose[i].translation += glm::vec3(0.01f * f, -0.02f, 0.03f);
+    }
+    for (const glm::mat4& root :
+         {glm::mat4(1.0f),
+          glm::translate(glm::mat4(1.0f), glm::vec3(1, 2, 3)) *
+              glm::mat4_cast(AxisAngle(1.0f, {0, 0, 1})),
+          glm::mat4(glm::vec4(1, 0, 0, 0.1f), glm::vec4(0, 1, 0, 0), glm::vec4(0, 0, 1, 0),
+                    glm::vec4(0, 0, 0, 2))}) {  // not affine
+      std::vector<glm::mat4> models(static_cast<size_t>(count));
+      LocalToModelJob job;
+      job.skeleton = &rig;
+      job.input = pose;
+      job.output = models;
+      job.root = root;
+      ASSERT_TRUE(job.Run());
+      for (size_t i = 0; i < models.size(); ++i) {
+        const int parent = rig.parents[i];
+        const glm::mat4 expected = MultiplyByTrs(
+            parent == kNoParent ? root : models[static_cast<size_t>(parent)], pose[i]);
+        ASSERT_EQ(std::memcmp(&models[i], &expected, sizeof(glm::mat4)), 0)
+            << "count " << count << " slot " << i;
       }
     }
   }

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <vector>
 
+#include "anim/affine.h"
 #include "anim/local_to_model_job.h"
 #include "tests/anim/runtime_test_rigs.h"
 
@@ -150,6 +152,50 @@ TEST(Palette, SingularJointGetsAFiniteNormalMatrix) {
   }
   // Cofactor of diag(0, 2, 1) is diag(2, 0, 0): normals along x survive, as the limit does.
   EXPECT_EQ(normals[1][0][0], 2.0f);
+}
+
+// Each joint matrix is the product of affine.h, bit for bit: MultiplyAffine when its right-hand
+// side is affine (the usual case), Multiply otherwise (a non-affine inverse bind or model).
+TEST(Palette, EqualsTheAffineProductsBitForBit) {
+  Skeleton rig = MakeBranchingRig(9);
+  rig.inverse_binds[2][0][3] = 0.25f;  // not affine: the full product
+  std::vector<Transform> pose(rig.rest_pose);
+  for (size_t i = 0; i < pose.size(); ++i) {
+    pose[i].rotation = AxisAngle(0.4f * static_cast<float>(i), {1, 1, 0}) * pose[i].rotation;
+  }
+  std::vector<glm::mat4> models(9), palette(9);
+  LocalToModelJob fk;
+  fk.skeleton = &rig;
+  fk.input = pose;
+  fk.output = models;
+  ASSERT_TRUE(fk.Run());
+  models[5][1][3] = -0.5f;  // a non-affine model (as a non-affine FK root would give)
+  const auto product = [](const glm::mat4& a, const glm::mat4& b) {
+    return IsAffine(b) ? MultiplyAffine(a, b) : Multiply(a, b);
+  };
+  for (const int mesh_slot : {int{kNoParent}, 4}) {
+    rig.mesh_slot = static_cast<int16_t>(mesh_slot);
+    PaletteJob job;
+    job.skeleton = &rig;
+    job.models = models;
+    job.palette = palette;
+    ASSERT_TRUE(job.Run());
+    for (size_t j = 0; j < palette.size(); ++j) {
+      const glm::mat4& model = models[static_cast<size_t>(rig.joint_slots[j])];
+      glm::mat4 expected;
+      if (mesh_slot == kNoParent) {
+        expected = product(model, rig.inverse_binds[j]);
+      } else {
+        const glm::mat4& mesh = models[static_cast<size_t>(mesh_slot)];
+        const glm::mat4 inverse = glm::inverse(mesh);
+        expected = product(product(inverse, model), rig.inverse_binds[j]);
+        // The job's affine inverse (cofactors) and glm's differ in rounding only.
+        ExpectNear(palette[j], expected, 1e-5f);
+        continue;
+      }
+      ASSERT_EQ(std::memcmp(&palette[j], &expected, sizeof(glm::mat4)), 0) << "joint " << j;
+    }
+  }
 }
 
 }  // namespace

@@ -1,5 +1,9 @@
 # Runtime job tests (anim/*_job.cc, skeleton.cc, clip.cc): hand-built rigs, no importer.
-foreach(name sampling_job blending_job local_to_model_job palette_job skeleton clip allocation)
+foreach(name sampling_job blending_job local_to_model_job palette_job skeleton clip allocation
+             slerp key_poses)
   posecast_add_test(anim_${name}_test SOURCES "${CMAKE_CURRENT_LIST_DIR}/${name}_test.cc"
                     LIBS posecast::anim)
 endforeach()
+# Prints the fast slerp's fitted coefficients (anim/slerp.h); a tool, not a test.
+add_executable(slerp_fit_tool "${CMAKE_CURRENT_LIST_DIR}/slerp_fit_tool.cc")
+posecast_defaults(slerp_fit_tool)

@@ -80,9 +80,7 @@ std::unique_ptr<Character> LoadCharacter(const std::string& file, const std::str
   }
   character->clip_a = *a;
   character->clip_b = *b;
-  // Load-time preparation a server would do once per clip (result-preserving).
-  ShareKeyTimes(character->clip_a);
-  ShareKeyTimes(character->clip_b);
+  // The importer prepared the clips (PrepareClip: shared key times, key poses).
   character->offset_b = clip_b.empty() ? 0.5f * a->duration() : 0.0f;
   return character;
 }
@@ -151,7 +149,11 @@ void RunPipeline(benchmark::State& state, const Character* character) {
       palette.skeleton = &skeleton;
       palette.models = instance.models;
       palette.palette = instance.palette;
-      ok &= sample_a.Run() & sample_b.Run() & blend.Run() & fk.Run() & palette.Run();
+      ok &= sample_a.Run();
+      ok &= sample_b.Run();
+      ok &= blend.Run();
+      ok &= fk.Run();
+      ok &= palette.Run();
       benchmark::DoNotOptimize(instance.palette.data());
     }
     benchmark::ClobberMemory();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <vector>
 
@@ -323,6 +324,70 @@ TEST(Additive, DeltaReappliedGivesThePose) {
   EXPECT_NEAR(out[0].translation.y, 1.5f, 1e-6f);
   ExpectSameRotation(out[0].rotation, AxisAngle(0.8f, {0, 0, 1}), 1e-6f);
   EXPECT_NEAR(out[0].scale.x, 1.5f, 1e-6f);
+}
+
+// Rotation angle between two unit quaternions, sign-insensitive: with φ the quaternion angle
+// between them, |a - b| = 2 sin(φ / 2) and the rotation angle is 2φ (accurate at small angles).
+double RotationAngle(const glm::quat& a, const glm::quat& b) {
+  const glm::dquat da = glm::normalize(glm::dquat(a));
+  glm::dquat db = glm::normalize(glm::dquat(b));
+  if (glm::dot(da, db) < 0.0) db = -db;
+  const glm::dvec4 diff(da.x - db.x, da.y - db.y, da.z - db.z, da.w - db.w);
+  return 4.0 * std::asin(std::min(1.0, glm::length(diff) / 2.0));
+}
+
+// The job's fast arithmetic (the unmasked 2-way rule in one InterpolatePoses, additive layers
+// with the fast slerp) against `reference` (exact slerp slot by slot) over the whole input range:
+// near-identical, near-opposite (the short way flips at a quaternion angle of π/2) and everything
+// between, weights across (0, 1). The bound for any slerp approximation is 1e-5 rad.
+TEST(FastPath, TwoWayAndAdditiveWithinTheSlerpBoundOfTheReference) {
+  constexpr size_t kSlots = 64;
+  std::vector<Transform> a(kSlots), b(kSlots), rest(kSlots), fast(kSlots), exact(kSlots);
+  std::vector<double> angles;
+  for (int e = 1; e <= 7; ++e) {
+    const double small = std::pow(10.0, -e);
+    angles.insert(angles.end(), {small, kPi / 2 - small, kPi / 2 + small, kPi - small});
+  }
+  for (int i = 0; i <= 36; ++i) angles.push_back(kPi * i / 36.0);
+  double worst = 0.0;
+  for (size_t start = 0; start < angles.size(); start += kSlots) {
+    for (size_t s = 0; s < kSlots; ++s) {
+      // Quaternion angle θ between a and b: b = a · (rotation by 2θ about some axis).
+      const double theta = angles[(start + s) % angles.size()];
+      const glm::vec3 axis =
+          glm::normalize(glm::vec3(std::sin(1.0f + s), std::cos(2.0f * s), 0.5f));
+      a[s] = MakeTransform({0.1f * s, 1, 2}, AxisAngle(0.37f * s, {0, 1, 1}), {1, 1, 1});
+      b[s] = MakeTransform({1, 0.2f * s, 3}, a[s].rotation * AxisAngle(2.0f * float(theta), axis),
+                           {2, 1, 0.5f});
+    }
+    for (const float u : {0.001f, 0.1f, 0.25f, 0.5f, 0.7f, 0.9f, 0.999f}) {
+      const std::array<BlendLayer, 2> layers = {BlendLayer{a, 1.0f - u, {}, {}},
+                                                BlendLayer{b, u, {}, {}}};
+      const std::array<BlendLayer, 1> base = {BlendLayer{a, 1.0f, {}, {}}};
+      const std::array<BlendLayer, 1> additive = {BlendLayer{b, u, {}, {}}};
+      for (int additive_rule = 0; additive_rule < 2; ++additive_rule) {
+        for (int reference = 0; reference < 2; ++reference) {
+          BlendingJob job;
+          job.layers = additive_rule != 0 ? std::span<const BlendLayer>(base)
+                                          : std::span<const BlendLayer>(layers);
+          if (additive_rule != 0) job.additive_layers = additive;
+          job.rest_pose = rest;
+          job.output = reference != 0 ? exact : fast;
+          job.reference = reference != 0;
+          ASSERT_TRUE(job.Run());
+        }
+        for (size_t s = 0; s < kSlots; ++s) {
+          worst = std::max(worst, RotationAngle(fast[s].rotation, exact[s].rotation));
+          for (int c = 0; c < 3; ++c) {
+            EXPECT_NEAR(fast[s].translation[c], exact[s].translation[c], 1e-5f);
+            EXPECT_NEAR(fast[s].scale[c], exact[s].scale[c], 1e-6f);
+          }
+        }
+      }
+    }
+  }
+  std::printf("BlendingJob fast vs reference: worst rotation %.3g rad\n", worst);
+  EXPECT_LE(worst, 1e-5);
 }
 
 TEST(Morphs, BlendedLinearlyByLayerWeight) {

@@ -14,6 +14,11 @@ foreach(lib posecast_anim_import posecast_default_rig posecast_graph posecast_pr
 endforeach()
 target_link_libraries(posecast PRIVATE posecast::anim nlohmann_json::nlohmann_json Threads::Threads)
 
+# The VMC protocol in and out (server/vmc/, liblo).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/vmc/CMakeLists.txt")
+  add_subdirectory(vmc)
+endif()
+
 # posecastd and its library (server/daemon/).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt")
   add_subdirectory(daemon)

@@ -2,6 +2,7 @@
 //   posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR] [--config FILE]
 //             [--for DURATION] [--http HOST:PORT]
 //             [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]
+//             [--vmc-in HOST:PORT] [--vmc-out HOST:PORT] [--vmc-entity ID]
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -24,6 +25,7 @@ constexpr const char* kUsage =
     "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
     "                 [--config FILE] [--for DURATION] [--http HOST:PORT]\n"
     "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]\n"
+    "                 [--vmc-in HOST:PORT] [--vmc-out HOST:PORT] [--vmc-entity ID]\n"
     "\n"
     "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
     "streams joint palettes to clients over UDP (or TCP), with TCP as the control channel.\n"
@@ -44,7 +46,14 @@ constexpr const char* kUsage =
     "  --hid-descriptor F   report descriptor (.desc.hex) for an .events recording (default:\n"
     "                       the recording's name with .events replaced by .desc.hex)\n"
     "  --take-dir DIR       record takes into DIR: entities with record = true (or, when none\n"
-    "                       says so, every entity with bindings); see `posecast take`\n"
+    "                       says so, every entity with bindings or VMC input); see\n"
+    "                       `posecast take`\n"
+    "  --vmc-in HOST:PORT   receive a VMC performer (a tracker app sending OSC) on this UDP\n"
+    "                       address and drive the --vmc-entity's bones and blend shapes;\n"
+    "                       loopback senders only unless the config lists sources\n"
+    "  --vmc-out HOST:PORT  send the --vmc-entity's pose every tick as VMC (OSC bundles) to an\n"
+    "                       avatar app (VSeeFace, VMagicMirror, ... usually port 39539)\n"
+    "  --vmc-entity ID      the entity of --vmc-in / --vmc-out (default: the only entity)\n"
     "  --help               print this help and exit\n"
     "\n"
     "Without a config: the default character with one demo entity `demo` whose speed wanders\n"
@@ -62,6 +71,7 @@ int main(int argc, char** argv) {
   using namespace posecast::daemon;
   std::optional<std::string> listen, metrics, state_dir, config_path, for_text, http;
   std::optional<std::string> hid_replay, hid_descriptor, take_dir;
+  std::optional<std::string> vmc_in, vmc_out, vmc_entity;
   for (int i = 1; i < argc; ++i) {
     const std::string_view arg = argv[i];
     if (arg == "--help" || arg == "-h") {
@@ -83,6 +93,9 @@ int main(int argc, char** argv) {
     else if (arg == "--hid-replay") ok = value(hid_replay);
     else if (arg == "--hid-descriptor") ok = value(hid_descriptor);
     else if (arg == "--take-dir") ok = value(take_dir);
+    else if (arg == "--vmc-in") ok = value(vmc_in);
+    else if (arg == "--vmc-out") ok = value(vmc_out);
+    else if (arg == "--vmc-entity") ok = value(vmc_entity);
     else return Usage(("unknown argument '" + std::string(arg) + "'").c_str());
     if (!ok) return Usage(("missing value for " + std::string(arg)).c_str());
   }
@@ -114,6 +127,15 @@ int main(int argc, char** argv) {
 #ifndef POSECAST_HAVE_WEB
   if (http) return Usage("--http: this posecastd was built without websocketpp");
 #endif
+  for (const auto& [flag, text] : {std::pair{"--vmc-in", &vmc_in}, std::pair{"--vmc-out", &vmc_out}}) {
+    HostPort hp;
+    if (*text && !ParseHostPort(**text, &hp)) {
+      return Usage((std::string(flag) + ": expected HOST:PORT, got '" + **text + "'").c_str());
+    }
+  }
+  if (vmc_entity && !vmc_in && !vmc_out) {
+    return Usage("--vmc-entity needs --vmc-in HOST:PORT or --vmc-out HOST:PORT");
+  }
   int64_t for_ns = 0;
   if (for_text && !ParseDuration(*for_text, &for_ns)) {
     return Usage(("--for: expected a duration such as 10s or 2m, got '" + *for_text + "'").c_str());
@@ -136,6 +158,9 @@ int main(int argc, char** argv) {
   input_flags.hid_descriptor = hid_descriptor.value_or("");
   if (take_dir) input_flags.take_dir = *take_dir;
   if (config_path) input_flags.config_label = std::filesystem::path(*config_path).filename().string();
+  input_flags.vmc.in = vmc_in.value_or("");
+  input_flags.vmc.out = vmc_out.value_or("");
+  input_flags.vmc.entity = vmc_entity.value_or("");
   std::vector<std::string> input_problems;
   std::unique_ptr<LiveInput> live_input =
       LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);

@@ -37,6 +37,7 @@ struct Mesh {
   std::string name;                 // glTF name, or "#<mesh index>"
   std::vector<Primitive> primitives;
   std::vector<float> default_weights;  // mesh.weights, else zeros; size = morph target count
+  std::vector<std::string> target_names;  // extras.targetNames when given, else empty
   int num_targets() const { return static_cast<int>(default_weights.size()); }
 };
 

@@ -244,6 +244,21 @@ bool ReadMeshes(const Document& doc, std::vector<Mesh>* meshes, std::vector<std:
     }
     out.default_weights.assign(targets, 0.0f);
     for (size_t i = 0; i < weights.size(); ++i) out.default_weights[i] = static_cast<float>(weights[i]);
+    // Target names by the common convention mesh.extras.targetNames (glTF has no core field);
+    // anything else there is the author's business, so it is ignored with a warning.
+    const Json* extras = Member(mesh, "extras");
+    const Json* names = extras != nullptr && extras->is_object() ? Member(*extras, "targetNames")
+                                                                 : nullptr;
+    if (names != nullptr) {
+      bool ok = names->is_array() && names->size() == targets;
+      for (size_t i = 0; ok && i < names->size(); ++i) ok = (*names)[i].is_string();
+      if (ok) {
+        for (const Json& n : *names) out.target_names.push_back(n.get<std::string>());
+      } else {
+        warnings->push_back(path + ".extras.targetNames: not " + std::to_string(targets) +
+                            " strings (morph target names ignored)");
+      }
+    }
   }
   return true;
 }

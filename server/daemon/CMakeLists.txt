@@ -17,7 +17,7 @@ target_include_directories(posecast_daemon SYSTEM PUBLIC "${POSECAST_ASIO_INCLUD
 target_compile_definitions(posecast_daemon PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
 target_link_libraries(posecast_daemon
   PUBLIC posecast_rig_asset posecast::anim posecast_graph posecast_protocol posecast_anim_import
-         posecast_default_rig posecast_input Threads::Threads
+         posecast_default_rig posecast_input posecast_vmc Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 add_executable(posecastd "${CMAKE_CURRENT_SOURCE_DIR}/../posecastd_main.cc")

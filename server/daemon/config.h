@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "server/daemon/bindings.h"
@@ -49,6 +50,25 @@ struct GraphConfig {
   std::string rig;   // rig name in the config
 };
 
+// VMC (OSC over UDP) links of an entity (server/daemon/vmc_live.h), as written in its
+// [[entities]] table: vmc = { out = "HOST:PORT" } or vmc = { in = "HOST:PORT" }, or a
+// [entities.vmc] table with the options below.
+struct VmcEntityConfig {
+  std::optional<HostPort> in;   // receive a performer (bind here; "PORT" alone: 127.0.0.1)
+  std::optional<HostPort> out;  // send this entity's pose there every tick
+  std::vector<std::string> sources;  // IP literals allowed to send (empty: loopback only)
+  float weight = 1.0f;               // of every received bone's override
+  // HumanBodyBones names the input takes ("Name/*": the bone and every humanoid bone below it);
+  // empty: every mapped bone. The graph's override_mask applies on top.
+  std::vector<std::string> mask;
+  int64_t hold_ns = 2'000'000'000;  // a bone holds its last value this long after its last message
+  int64_t fade_ns = 500'000'000;    // then fades back to the graph over this long
+  std::vector<std::pair<std::string, std::string>> bones;        // bone name -> joint name
+  std::vector<std::pair<std::string, std::string>> blendshapes;  // VMC name -> morph name
+  std::string where;  // "line N: entities[i].vmc", for problems found once rigs are loaded
+  bool empty() const { return !in && !out; }
+};
+
 struct EntityConfig {
   std::string id;
   std::string graph = "default";
@@ -68,6 +88,7 @@ struct EntityConfig {
   };
   std::vector<Param> params;
   EntityInputConfig input;  // controller, record, bindings (server/daemon/bindings.h)
+  VmcEntityConfig vmc;
 };
 
 struct DaemonConfig {
@@ -103,7 +124,9 @@ struct ConfigResult {
 //            history_ticks, max_entities
 //   [rigs.NAME] path = "x.glb"            [graphs.NAME] path = "g.toml" rig = "NAME"
 //   [[entities]] id, graph, position = [x,y,z], rotation = [x,y,z,w], scale, wander, seed,
-//                params = { speed = 1.5, mode = "run", aim = [0.1, 0.2] }
+//                params = { speed = 1.5, mode = "run", aim = [0.1, 0.2] },
+//                vmc = { in = "H:P", out = "H:P", sources, weight, mask, hold, fade, bones,
+//                        blendshapes } (vmc_toml.h)
 ConfigResult ParseConfig(std::string_view text, std::string_view label,
                          const std::filesystem::path& base_dir);
 // Reads and parses a file (label = file name, base_dir = its folder).

@@ -118,6 +118,11 @@ graph::GraphInstance* Engine::mutable_instance(uint32_t id) {
   return e == nullptr ? nullptr : e->instance.get();
 }
 
+std::span<float> Engine::mutable_morphs(uint32_t id) {
+  Entity* e = FindLive(id);
+  return e == nullptr ? std::span<float>() : std::span<float>(e->morphs);
+}
+
 void Engine::AddEntityNow(std::shared_ptr<Entity> e) {
   if (FindLive(e->id) != nullptr || entities_.size() == entities_.capacity()) {
     Retire(std::move(e));  // cannot happen through the registry (ids unique, limit checked)

@@ -124,6 +124,9 @@ class Engine {
   }
   // Tick thread only (inside the hooks): the live instance, or null.
   graph::GraphInstance* mutable_instance(uint32_t id);
+  // Tick thread only (inside the hooks): the entity's morph weights as streamed (empty when the
+  // entity is not live or its rig has no morph targets).
+  std::span<float> mutable_morphs(uint32_t id);
   // Called on the tick thread after frames were queued (wakes the writers).
   void set_on_frames(std::function<void()> fn) { on_frames_ = std::move(fn); }
   // Every interval the tick copies each entity's state into its preallocated shadow and calls

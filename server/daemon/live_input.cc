@@ -19,20 +19,33 @@ std::string EventsSidecar(const std::string& events_path) {
   return std::filesystem::exists(sidecar, ec) ? sidecar : std::string();
 }
 
-std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags, const DaemonConfig& config,
-                                            Engine& engine, LogRing& log,
-                                            std::vector<std::string>* problems) {
+std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags,
+                                            const DaemonConfig& daemon_config, Engine& engine,
+                                            LogRing& log, std::vector<std::string>* problems) {
   std::unique_ptr<LiveInput> live(new LiveInput());
   live->engine_ = &engine;
+  // The entities as served (the demo entity without a config), with the command line's VMC link.
+  DaemonConfig config = daemon_config;
+  if (!config.entities_declared) config.entities = {DemoEntity()};
+  std::string vmc_error;
+  if (!ApplyVmcFlags(flags.vmc, &config, &vmc_error)) {
+    problems->push_back(vmc_error);
+    return nullptr;
+  }
+  const std::vector<std::string> vmc_driven = VmcLive::InputEntities(config);
+  bool any_vmc = false;
+  for (const EntityConfig& e : config.entities) any_vmc = any_vmc || !e.vmc.empty();
   bool any_record = false;
   for (const EntityConfig& e : config.entities) any_record = any_record || e.input.record;
   const bool needs_input = Puppet::NeedsInput(config) || !flags.hid_replay.empty();
   if (any_record && flags.take_dir.empty()) {
     log.Printf("posecastd: warn record=true needs --take-dir DIR: no take is recorded");
   }
-  if (!needs_input && (flags.take_dir.empty() || !any_record)) {
+  const bool needs_puppet =
+      needs_input || (!flags.take_dir.empty() && (any_record || !vmc_driven.empty()));
+  if (!needs_puppet && !any_vmc) {
     if (!flags.take_dir.empty()) {
-      log.Printf("posecastd: warn take_dir=%s but no entity has bindings or record = true",
+      log.Printf("posecastd: warn take_dir=%s but no entity has bindings, vmc in or record = true",
                  flags.take_dir.string().c_str());
     }
     return live;  // nothing to do: no hub, no hooks
@@ -88,44 +101,61 @@ std::unique_ptr<LiveInput> LiveInput::Start(const LiveInputFlags& flags, const D
     };
     live->hub_ = std::make_unique<input::InputHub>(std::move(sources), std::move(hub_options));
   }
-  PuppetOptions options;
-  options.label = flags.config_label.empty() ? "config" : flags.config_label;
-  options.take_dir = flags.take_dir;
-  options.record_all = true;
-  live->puppet_ = Puppet::Create(config, engine, live->hub_.get(), options, problems);
-  if (live->puppet_ == nullptr) return nullptr;
+  const std::string label = flags.config_label.empty() ? "config" : flags.config_label;
+  if (needs_puppet) {
+    PuppetOptions options;
+    options.label = label;
+    options.take_dir = flags.take_dir;
+    options.record_all = true;
+    options.also_driven = vmc_driven;
+    live->puppet_ = Puppet::Create(config, engine, live->hub_.get(), options, problems);
+    if (live->puppet_ == nullptr) return nullptr;
+  }
   Puppet* puppet = live->puppet_.get();
+  if (any_vmc) {
+    live->vmc_ = VmcLive::Open(config, label, engine, puppet, log, problems);
+    if (live->vmc_ == nullptr) return nullptr;
+  }
+  VmcLive* vmc = live->vmc_.get();
   // The tick clock once, so tools can relate report times (hid_replay t0_ns) to ticks. The tick
   // thread never waits for the log, so a dropped line is tried again on the next tick.
   auto clock_logged = std::make_shared<bool>(false);
   LogRing* ring = &log;
   Engine* eng = &engine;
-  engine.set_input_hook([puppet, clock_logged, ring, eng](int64_t tick, int advance) {
+  engine.set_input_hook([puppet, vmc, clock_logged, ring, eng](int64_t tick, int advance) {
     if (!*clock_logged) {
       *clock_logged = ring->Printf("posecastd: info tick_clock tick0_ns=%lld period_ns=%lld",
                                    static_cast<long long>(eng->TickStartNs(0)),
                                    static_cast<long long>(eng->period_ns()));
     }
-    puppet->OnInput(tick, advance);
+    if (puppet != nullptr) puppet->OnInput(tick, advance);  // starts the takes first
+    if (vmc != nullptr) vmc->OnInput(tick, advance);
   });
-  engine.set_evaluated_hook(
-      [puppet](int64_t tick, int advance) { puppet->OnEvaluated(tick, advance); });
-  engine.set_input_observer(
-      [puppet](int64_t tick, const Command& c) { puppet->OnCommand(tick, c); });
-  for (const auto& file : puppet->take_files()) {
-    log.Printf("posecastd: info take file=%s", file.string().c_str());
+  engine.set_evaluated_hook([puppet, vmc](int64_t tick, int advance) {
+    if (puppet != nullptr) puppet->OnEvaluated(tick, advance);
+    if (vmc != nullptr) vmc->OnEvaluated(tick, advance);
+  });
+  if (puppet != nullptr) {
+    engine.set_input_observer(
+        [puppet](int64_t tick, const Command& c) { puppet->OnCommand(tick, c); });
+    for (const auto& file : puppet->take_files()) {
+      log.Printf("posecastd: info take file=%s", file.string().c_str());
+    }
   }
   if (live->hub_) live->hub_->Start();
+  if (vmc != nullptr) vmc->Start();
   return live;
 }
 
 void LiveInput::Stop() {
   if (hub_) hub_->Stop();
+  if (vmc_) vmc_->Stop();
   if (engine_ != nullptr) {
     engine_->set_input_hook(nullptr);
     engine_->set_evaluated_hook(nullptr);
     engine_->set_input_observer(nullptr);
   }
+  vmc_.reset();     // it records through the puppet
   puppet_.reset();  // closes the takes
   engine_ = nullptr;
 }

@@ -350,9 +350,11 @@ std::unique_ptr<Puppet> Puppet::Create(const DaemonConfig& config, Engine& engin
   std::map<std::string, int> slots;  // selector text -> hub slot
   const size_t before = problems->size();
   for (const EntityConfig& e : config.entities) {
-    const bool record =
-        !options.take_dir.empty() &&
-        (e.input.record || (!any_record && options.record_all && !e.input.bindings.empty()));
+    const bool driven = !e.input.bindings.empty() ||
+                        std::find(options.also_driven.begin(), options.also_driven.end(), e.id) !=
+                            options.also_driven.end();
+    const bool record = !options.take_dir.empty() &&
+                        (e.input.record || (!any_record && options.record_all && driven));
     if (e.input.bindings.empty() && !record) continue;
     const CatalogEntity* ce = nullptr;
     for (const CatalogEntity& c : catalog->entities) {

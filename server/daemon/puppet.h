@@ -56,6 +56,9 @@ struct PuppetOptions {
   std::string label;               // config file name, for problems
   std::filesystem::path take_dir;  // empty: entities with record = true are not recorded
   bool record_all = false;         // --take-dir without any `record = true`: every bound entity
+  // Entities other live inputs drive (VMC in): recorded like bound ones under record_all, their
+  // writes arriving through OnApplied.
+  std::vector<std::string> also_driven;
 };
 
 class Puppet {

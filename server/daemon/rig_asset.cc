@@ -161,6 +161,9 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
   loaded->size_h = built.size_h;
   loaded->joint_names = std::move(built.joint_names);
   anim::import::Rig& skin = asset.skins.front();
+  if (skin.mesh >= 0 && static_cast<size_t>(skin.mesh) < asset.meshes.size()) {
+    loaded->morph_names = asset.meshes[static_cast<size_t>(skin.mesh)].target_names;
+  }
   auto rig = std::make_shared<graph::Rig>();
   rig->skeleton = std::move(skin.skeleton);
   rig->clips = std::move(skin.clips);

@@ -25,6 +25,7 @@ struct LoadedRig {
   std::shared_ptr<const graph::Rig> rig;
   protocol::RigCodec codec;          // finalized
   std::vector<std::string> joint_names;  // palette order
+  std::vector<std::string> morph_names;  // the skinned mesh's target names (empty: unnamed)
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
 };
 

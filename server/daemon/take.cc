@@ -215,6 +215,12 @@ void TakeWriter::Drain() {
             s += ",\"clear_target\":";
             AppendInt(s, w.index);
             break;
+          case TakeWrite::Kind::kMorph:
+            s += ",\"morph\":";
+            AppendInt(s, w.index);
+            s += ",\"w\":";
+            AppendFloat(s, w.weight);
+            break;
         }
         break;
       }

@@ -37,9 +37,9 @@ struct TakeHeader {
 
 // One input applied to the instance (in application order within a tick).
 struct TakeWrite {
-  enum class Kind : uint8_t { kSet, kFire, kJoint, kClearJoint, kTarget, kClearTarget };
+  enum class Kind : uint8_t { kSet, kFire, kJoint, kClearJoint, kTarget, kClearTarget, kMorph };
   Kind kind = Kind::kSet;
-  int index = 0;  // parameter, skeleton slot or target slot
+  int index = 0;  // parameter, skeleton slot, target slot or morph weight (kMorph: weight)
   graph::Value value;
   graph::JointOverride joint;
   glm::vec3 target{0.0f};

@@ -4,3 +4,9 @@
 posecast_add_test(vmc_unit_test
   SOURCES humanoid_test.cc osc_codec_test.cc marionette_test.cc link_test.cc
   LIBS posecast_vmc posecast_rig_asset posecast_alloc_counter PkgConfig::LIBLO)
+posecast_add_test(vmc_daemon_test
+  SOURCES vmc_daemon_test.cc
+  LIBS posecast_daemon posecast_client)
+if(TARGET posecast AND TARGET posecastd)
+  add_dependencies(vmc_daemon_test posecast posecastd)
+endif()

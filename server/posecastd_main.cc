@@ -127,7 +127,8 @@ int main(int argc, char** argv) {
 #ifndef POSECAST_HAVE_WEB
   if (http) return Usage("--http: this posecastd was built without websocketpp");
 #endif
-  for (const auto& [flag, text] : {std::pair{"--vmc-in", &vmc_in}, std::pair{"--vmc-out", &vmc_out}}) {
+  for (const auto& [flag, text] :
+       {std::pair{"--vmc-in", &vmc_in}, std::pair{"--vmc-out", &vmc_out}}) {
     HostPort hp;
     if (*text && !ParseHostPort(**text, &hp)) {
       return Usage((std::string(flag) + ": expected HOST:PORT, got '" + **text + "'").c_str());

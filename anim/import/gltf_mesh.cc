@@ -247,8 +247,8 @@ bool ReadMeshes(const Document& doc, std::vector<Mesh>* meshes, std::vector<std:
     // Target names by the common convention mesh.extras.targetNames (glTF has no core field);
     // anything else there is the author's business, so it is ignored with a warning.
     const Json* extras = Member(mesh, "extras");
-    const Json* names = extras != nullptr && extras->is_object() ? Member(*extras, "targetNames")
-                                                                 : nullptr;
+    const Json* names =
+        extras != nullptr && extras->is_object() ? Member(*extras, "targetNames") : nullptr;
     if (names != nullptr) {
       bool ok = names->is_array() && names->size() == targets;
       for (size_t i = 0; ok && i < names->size(); ++i) ok = (*names)[i].is_string();

@@ -258,9 +258,9 @@ void ParseEntity(Parser& p, const toml::table& table, const std::string& place,
         entity.params.push_back(std::move(param));
       }
     } else if (key == "vmc") {
-      ParseEntityVmc(node, at,
-                     [&p](std::string_view where, std::string_view what) { p.Problem(where, what); },
-                     entity.vmc);
+      ParseEntityVmc(
+          node, at, [&p](std::string_view where, std::string_view what) { p.Problem(where, what); },
+          entity.vmc);
     } else if (key == "controller" || key == "record" || key == "bindings") {
       ParseEntityInput(key, node, at,
                        [&p](std::string_view where, std::string_view what) { p.Problem(where, what); },

@@ -54,8 +54,8 @@ struct GraphConfig {
 // [[entities]] table: vmc = { out = "HOST:PORT" } or vmc = { in = "HOST:PORT" }, or a
 // [entities.vmc] table with the options below.
 struct VmcEntityConfig {
-  std::optional<HostPort> in;   // receive a performer (bind here; "PORT" alone: 127.0.0.1)
-  std::optional<HostPort> out;  // send this entity's pose there every tick
+  std::optional<HostPort> in;        // receive a performer (bind here; "PORT" alone: 127.0.0.1)
+  std::optional<HostPort> out;       // send this entity's pose there every tick
   std::vector<std::string> sources;  // IP literals allowed to send (empty: loopback only)
   float weight = 1.0f;               // of every received bone's override
   // HumanBodyBones names the input takes ("Name/*": the bone and every humanoid bone below it);

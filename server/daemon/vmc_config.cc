@@ -14,7 +14,8 @@ std::string Line(const toml::node& node) {
 
 // "HOST:PORT", or a bare port on 127.0.0.1 (VMC has no authentication: loopback by default).
 bool Endpoint(const std::string& text, HostPort* out) {
-  if (!text.empty() && text.find(':') == std::string::npos) return ParseHostPort("127.0.0.1:" + text, out);
+  if (!text.empty() && text.find(':') == std::string::npos)
+    return ParseHostPort("127.0.0.1:" + text, out);
   return ParseHostPort(text, out);
 }
 
@@ -103,10 +104,14 @@ void ParseEntityVmc(const toml::node& node, const std::string& place, const Prob
       }
     } else if (key == "weight") {
       double w = -1;
-      if (const auto* f = value.as_floating_point()) w = f->get();
-      else if (const auto* i = value.as_integer()) w = static_cast<double>(i->get());
-      if (!(w >= 0.0 && w <= 1.0)) fail(value, key, "expected a number in [0, 1]");
-      else out.weight = static_cast<float>(w);
+      if (const auto* f = value.as_floating_point())
+        w = f->get();
+      else if (const auto* i = value.as_integer())
+        w = static_cast<double>(i->get());
+      if (!(w >= 0.0 && w <= 1.0))
+        fail(value, key, "expected a number in [0, 1]");
+      else
+        out.weight = static_cast<float>(w);
     } else if (key == "mask") {
       std::vector<std::string> list;
       names(value, key, &list);
@@ -125,13 +130,15 @@ void ParseEntityVmc(const toml::node& node, const std::string& place, const Prob
       pairs(value, key, &out.bones);
       for (const auto& [bone, joint] : out.bones) {
         if (vmc::FindHumanBone(bone) < 0) {
-          fail(value, key + "." + bone, "not a HumanBodyBones name (Hips, Spine, LeftUpperArm, ...)");
+          fail(value, key + "." + bone,
+               "not a HumanBodyBones name (Hips, Spine, LeftUpperArm, ...)");
         }
       }
     } else if (key == "blendshapes") {
       pairs(value, key, &out.blendshapes);
     } else {
-      fail(value, key, "unknown key (in, out, sources, weight, mask, hold, fade, bones, blendshapes)");
+      fail(value, key,
+           "unknown key (in, out, sources, weight, mask, hold, fade, bones, blendshapes)");
     }
   }
   if (out.empty()) problem(out.where, "needs `in` or `out`");

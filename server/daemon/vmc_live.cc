@@ -102,9 +102,8 @@ bool ApplyVmcFlags(const VmcFlags& flags, DaemonConfig* config, std::string* err
     *error = "--vmc-entity: no entity '" + id + "' in the config";
     return false;
   }
-  for (const auto& [text, slot, flag] :
-       {std::tuple{&flags.in, &it->vmc.in, "--vmc-in"},
-        std::tuple{&flags.out, &it->vmc.out, "--vmc-out"}}) {
+  for (const auto& [text, slot, flag] : {std::tuple{&flags.in, &it->vmc.in, "--vmc-in"},
+                                         std::tuple{&flags.out, &it->vmc.out, "--vmc-out"}}) {
     if (text->empty()) continue;
     HostPort hp;
     if (!ParseHostPort(*text, &hp) || (hp.port == 0 && slot == &it->vmc.out)) {
@@ -126,7 +125,7 @@ struct VmcLive::Link {
   std::unique_ptr<vmc::PerformerSender> sender;
   glm::vec3 placement_position{0.0f};
   glm::quat placement_rotation{1.0f, 0.0f, 0.0f, 0.0f};
-  int64_t applied_this_tick = 0;  // receive time of the input the last OnInput applied, or 0
+  int64_t applied_ns = 0;  // receive time of the newest input applied so far, or 0
 };
 
 VmcLive::~VmcLive() { Stop(); }
@@ -173,7 +172,8 @@ std::unique_ptr<VmcLive> VmcLive::Open(const DaemonConfig& config, std::string_v
     // Morph weight i goes by its target name, or the VMC name the blendshapes table gives it.
     std::vector<std::string> blend_names(static_cast<size_t>(skeleton.num_morph_weights()));
     const std::vector<std::string>& targets = ce->rig_asset->morph_names;
-    for (size_t i = 0; i < blend_names.size() && i < targets.size(); ++i) blend_names[i] = targets[i];
+    for (size_t i = 0; i < blend_names.size() && i < targets.size(); ++i)
+      blend_names[i] = targets[i];
     bool blends_ok = true;
     for (const auto& [vmc_name, morph] : e.vmc.blendshapes) {
       const auto at = std::find(targets.begin(), targets.end(), morph);
@@ -189,8 +189,9 @@ std::unique_ptr<VmcLive> VmcLive::Open(const DaemonConfig& config, std::string_v
     const glm::vec3 pos(ce->placement.translation[0], ce->placement.translation[1],
                         ce->placement.translation[2]);
     link->placement_position = pos;
-    link->placement_rotation = glm::normalize(glm::quat(ce->placement.rotation[3], ce->placement.rotation[0],
-                                                        ce->placement.rotation[1], ce->placement.rotation[2]));
+    link->placement_rotation =
+        glm::normalize(glm::quat(ce->placement.rotation[3], ce->placement.rotation[0],
+                                 ce->placement.rotation[1], ce->placement.rotation[2]));
     if (e.vmc.in) {
       auto socket = vmc::UdpSocket::Bind(e.vmc.in->host, e.vmc.in->port, &error);
       if (socket == nullptr) {
@@ -214,8 +215,8 @@ std::unique_ptr<VmcLive> VmcLive::Open(const DaemonConfig& config, std::string_v
       options.mask = MaskOf(e.vmc);
       options.hold_ns = e.vmc.hold_ns;
       options.fade_ns = e.vmc.fade_ns;
-      link->driver = std::make_unique<vmc::MarionetteDriver>(link->rig, options,
-                                                              skeleton.rest_morph_weights);
+      link->driver =
+          std::make_unique<vmc::MarionetteDriver>(link->rig, options, skeleton.rest_morph_weights);
       link->receiver = std::make_unique<vmc::MarionetteReceiver>(std::move(socket),
                                                                  std::move(decoder), SteadyNowNs);
       log.Printf("posecastd: info vmc_in entity=%s listen=%s:%u bones=%d sources=%s", e.id.c_str(),
@@ -229,7 +230,8 @@ std::unique_ptr<VmcLive> VmcLive::Open(const DaemonConfig& config, std::string_v
         continue;
       }
       auto performer = std::make_unique<vmc::Performer>(link->rig, blend_names);
-      link->sender = std::make_unique<vmc::PerformerSender>(std::move(socket), std::move(performer));
+      link->sender =
+          std::make_unique<vmc::PerformerSender>(std::move(socket), std::move(performer));
       log.Printf("posecastd: info vmc_out entity=%s to=%s bones=%d morphs=%zu", e.id.c_str(),
                  e.vmc.out->ToString().c_str(), map.mapped(), blend_names.size());
     }
@@ -250,15 +252,14 @@ void VmcLive::OnInput(int64_t tick, int /*advance*/) {
   const int64_t now = engine_->TickStartNs(tick);
   for (auto& lp : links_) {
     Link& link = *lp;
-    link.applied_this_tick = 0;
     if (link.receiver == nullptr) continue;
     graph::GraphInstance* instance = engine_->mutable_instance(link.entity_id);
     if (instance == nullptr) continue;  // removed by a reload
-    InstanceSink sink(*instance, engine_->mutable_morphs(link.entity_id), puppet_,
-                      link.entity_id, tick);
+    InstanceSink sink(*instance, engine_->mutable_morphs(link.entity_id), puppet_, link.entity_id,
+                      tick);
     const int64_t received = link.driver->Apply(link.receiver->Latest(), now, sink);
     if (received != 0) {
-      link.applied_this_tick = received;
+      link.applied_ns = received;
       applied_ns_.store(received, std::memory_order_relaxed);
       applied_count_.fetch_add(1, std::memory_order_relaxed);
       applied_tick_.store(tick, std::memory_order_release);
@@ -281,7 +282,7 @@ void VmcLive::OnEvaluated(int64_t tick, int /*advance*/) {
     frame.tick = tick;
     frame.tick_start_ns = engine_->TickStartNs(tick);
     frame.seconds = static_cast<double>(frame.tick_start_ns - engine_->TickStartNs(0)) * 1e-9;
-    frame.input_ns = link.applied_this_tick;
+    frame.input_ns = link.applied_ns;
     frame.placement_position = link.placement_position;
     frame.placement_rotation = link.placement_rotation;
     link.sender->Publish();

@@ -63,17 +63,14 @@ constexpr Straighten kStraighten[] = {
 std::array<int8_t, kHumanBoneCount> HierarchyOrder() {
   std::array<int, kHumanBoneCount> depth{};
   for (int b = 0; b < kHumanBoneCount; ++b) {
-    for (int p = HumanBoneParent(b); p >= 0; p = HumanBoneParent(p)) ++depth[static_cast<size_t>(b)];
+    for (int p = HumanBoneParent(b); p >= 0; p = HumanBoneParent(p))
+      ++depth[static_cast<size_t>(b)];
   }
   std::array<int8_t, kHumanBoneCount> order{};
   for (int b = 0; b < kHumanBoneCount; ++b) order[static_cast<size_t>(b)] = static_cast<int8_t>(b);
   std::stable_sort(order.begin(), order.end(), [&depth](int8_t a, int8_t b) {
     return depth[static_cast<size_t>(a)] < depth[static_cast<size_t>(b)];
   });
-  return order;
-}
-const std::array<int8_t, kHumanBoneCount>& Order() {
-  static const std::array<int8_t, kHumanBoneCount> order = HierarchyOrder();
   return order;
 }
 
@@ -84,8 +81,7 @@ void Fk(std::span<const int16_t> parents, std::span<const anim::Transform> local
     const int p = parents[i];
     const glm::mat4 m = anim::ToMatrix(local[i]);
     model[i] = p < 0 ? m : model[static_cast<size_t>(p)] * m;
-    rotation[i] =
-        p < 0 ? local[i].rotation : rotation[static_cast<size_t>(p)] * local[i].rotation;
+    rotation[i] = p < 0 ? local[i].rotation : rotation[static_cast<size_t>(p)] * local[i].rotation;
   }
 }
 
@@ -118,6 +114,7 @@ bool HumanoidRig::Build(const anim::Skeleton& skeleton, const BoneMap& map, Huma
     return false;
   }
   rig.top_ = B(H::kHips);
+  rig.order_ = HierarchyOrder();
 
   std::vector<glm::mat4> model(static_cast<size_t>(slots));
   std::vector<glm::quat> rotation(static_cast<size_t>(slots));
@@ -150,16 +147,19 @@ bool HumanoidRig::Build(const anim::Skeleton& skeleton, const BoneMap& map, Huma
   std::vector<const Straighten*> rules(static_cast<size_t>(slots), nullptr);
   for (const Straighten& r : kStraighten) {
     const int s = map.slot[static_cast<size_t>(B(r.bone))];
-    if (s >= 0 && map.slot[static_cast<size_t>(B(r.child))] >= 0) rules[static_cast<size_t>(s)] = &r;
+    if (s >= 0 && map.slot[static_cast<size_t>(B(r.child))] >= 0)
+      rules[static_cast<size_t>(s)] = &r;
   }
   for (int s = 0; s < slots; ++s) {
     const Straighten* r = rules[static_cast<size_t>(s)];
     if (r == nullptr) continue;
     Fk(rig.parents_, rig.tpose_, model, rotation);
     const int c = map.slot[static_cast<size_t>(B(r->child))];
-    const glm::vec3 d = Position(model[static_cast<size_t>(c)]) - Position(model[static_cast<size_t>(s)]);
+    const glm::vec3 d =
+        Position(model[static_cast<size_t>(c)]) - Position(model[static_cast<size_t>(s)]);
     if (glm::dot(d, d) < 1e-12f) continue;
-    const glm::vec3 target = r->side == 0 ? glm::vec3(0, -1, 0) : static_cast<float>(r->side) * left_model;
+    const glm::vec3 target =
+        r->side == 0 ? glm::vec3(0, -1, 0) : static_cast<float>(r->side) * left_model;
     const glm::quat swing = FromTo(glm::normalize(d), target);
     const int p = rig.parents_[static_cast<size_t>(s)];
     const glm::quat parent = p < 0 ? glm::quat(1, 0, 0, 0) : rotation[static_cast<size_t>(p)];
@@ -193,8 +193,9 @@ void HumanoidRig::Normalize(std::span<const anim::Transform> local,
     const int s = map_.slot[static_cast<size_t>(b)];
     out->present[static_cast<size_t>(b)] = s >= 0;
     if (s < 0) continue;
-    world[static_cast<size_t>(b)] = glm::normalize(
-        facing_ * scratch.rotation[static_cast<size_t>(s)] * Conj(tpose_model_[static_cast<size_t>(b)]));
+    world[static_cast<size_t>(b)] =
+        glm::normalize(facing_ * scratch.rotation[static_cast<size_t>(s)] *
+                       Conj(tpose_model_[static_cast<size_t>(b)]));
     where[static_cast<size_t>(b)] = facing_ * Position(scratch.model[static_cast<size_t>(s)]);
   }
   for (int b = 0; b < kHumanBoneCount; ++b) {
@@ -215,7 +216,7 @@ void HumanoidRig::Normalize(std::span<const anim::Transform> local,
 void HumanoidRig::Retarget(const NormalizedPose& in,
                            std::span<graph::JointOverride, kHumanBoneCount> out,
                            std::span<glm::quat, kHumanBoneCount> world) const {
-  for (const int8_t b8 : Order()) {
+  for (const int8_t b8 : order_) {
     const size_t b = static_cast<size_t>(b8);
     const int p = HumanBoneParent(b8);
     const glm::quat n = in.present[b] ? in.bones[b].rotation : glm::quat(1, 0, 0, 0);

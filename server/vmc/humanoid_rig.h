@@ -25,12 +25,11 @@
 #pragma once
 
 #include <array>
+#include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <glm/glm.hpp>
-#include <glm/gtc/quaternion.hpp>
 
 #include "anim/graph/graph_instance.h"
 #include "anim/skeleton.h"
@@ -99,6 +98,7 @@ class HumanoidRig {
   std::array<glm::quat, kHumanBoneCount> tpose_model_{};   // facing * T of the bone's slot
   std::array<glm::quat, kHumanBoneCount> tpose_parent_{};  // facing * T of its rig parent slot
   std::array<int8_t, kHumanBoneCount> mapped_parent_{};
+  std::array<int8_t, kHumanBoneCount> order_{};  // every bone after its humanoid parent
   glm::quat facing_{1.0f, 0.0f, 0.0f, 0.0f};
   int top_ = -1;
 };

@@ -21,8 +21,8 @@ class LatestValue {
   // Producer: the slot to fill; invisible to the consumer until Publish.
   T& back() { return slots_[back_]; }
   void Publish() {
-    const uint8_t previous = middle_.exchange(static_cast<uint8_t>(back_ | kFresh),
-                                              std::memory_order_acq_rel);
+    const uint8_t previous =
+        middle_.exchange(static_cast<uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = previous & kIndex;
     published_.fetch_add(1, std::memory_order_relaxed);
     if ((previous & kFresh) != 0) replaced_.fetch_add(1, std::memory_order_relaxed);
@@ -45,9 +45,9 @@ class LatestValue {
  private:
   static constexpr uint8_t kIndex = 3, kFresh = 4;
   std::array<T, 3> slots_;
-  uint8_t back_ = 0;                  // producer's
-  uint8_t front_ = 1;                 // consumer's
-  std::atomic<uint8_t> middle_{2};    // shared, with the fresh bit
+  uint8_t back_ = 0;                // producer's
+  uint8_t front_ = 1;               // consumer's
+  std::atomic<uint8_t> middle_{2};  // shared, with the fresh bit
   std::atomic<uint64_t> published_{0}, replaced_{0};
 };
 

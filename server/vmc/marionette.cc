@@ -67,8 +67,7 @@ int MarionetteDecoder::FindMorph(std::string_view name) const {
   return -1;
 }
 
-void MarionetteDecoder::WarnOnce(std::string_view kind, std::string_view name,
-                                 uint64_t& counter) {
+void MarionetteDecoder::WarnOnce(std::string_view kind, std::string_view name, uint64_t& counter) {
   ++counter;
   if (warned_.size() >= kMaxWarnedNames) return;
   std::string key(kind);

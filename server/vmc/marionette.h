@@ -30,9 +30,9 @@ struct MarionetteInput {
   NormalizedPose pose;  // glTF frame; present = received at least once
   std::array<int64_t, kHumanBoneCount> received_ns{};
   bool root_received = false;
-  std::vector<float> morphs;             // committed values (at Blend/Apply)
+  std::vector<float> morphs;               // committed values (at Blend/Apply)
   std::vector<int64_t> morph_received_ns;  // 0: never
-  int64_t newest_ns = 0;                 // newest receive time of a value that changed something
+  int64_t newest_ns = 0;                   // newest receive time of a value that changed something
   uint64_t datagrams = 0;
 };
 

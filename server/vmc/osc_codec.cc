@@ -9,6 +9,8 @@ namespace posecast::vmc {
 namespace {
 
 constexpr int kMaxBundleDepth = 8;
+// LO_TT_IMMEDIATE is a C compound literal, which C++ does not have.
+constexpr lo_timetag kImmediate = {0u, 1u};
 
 uint32_t ReadBigEndian32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
@@ -23,7 +25,8 @@ bool ToVmc(std::string_view path, lo_message m, VmcMessage* out) {
   auto starts = [&t](std::string_view prefix) { return t.substr(0, prefix.size()) == prefix; };
   if (path == "/VMC/Ext/Bone/Pos" || path == "/VMC/Ext/Root/Pos") {
     if (argc < 8 || !starts("sfffffff")) return false;
-    out->kind = path == "/VMC/Ext/Bone/Pos" ? VmcMessage::Kind::kBonePos : VmcMessage::Kind::kRootPos;
+    out->kind =
+        path == "/VMC/Ext/Bone/Pos" ? VmcMessage::Kind::kBonePos : VmcMessage::Kind::kRootPos;
     out->name = &argv[0]->s;
     out->position = glm::vec3(argv[1]->f, argv[2]->f, argv[3]->f);
     out->rotation = glm::quat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
@@ -145,7 +148,7 @@ void BundleWriter::Add(const char* path, void* message) {
   const size_t bytes = 4 + lo_message_length(m, path);  // with its size field in the bundle
   if (bundle_ != nullptr && pending_bytes_ + bytes > max_bytes_) EmitPending();
   if (bundle_ == nullptr) {
-    bundle_ = lo_bundle_new(LO_TT_IMMEDIATE);
+    bundle_ = lo_bundle_new(kImmediate);
     pending_bytes_ = 16;  // "#bundle\0" and the time tag
   }
   lo_bundle_add_message(static_cast<lo_bundle>(bundle_), path, m);  // the bundle owns it now

@@ -9,17 +9,16 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <span>
 #include <string_view>
 #include <vector>
 
-#include <glm/glm.hpp>
-#include <glm/gtc/quaternion.hpp>
-
 namespace posecast::vmc {
 
 inline constexpr size_t kMaxDatagramBytes = 1400;  // never IP-fragmented on common paths
-inline constexpr size_t kMaxVmcNameBytes = 64;      // bone and blend names we send or accept
+inline constexpr size_t kMaxVmcNameBytes = 64;     // bone and blend names we send or accept
 
 // One VMC message read from a datagram. Anything else (unknown addresses, wrong types, too few
 // arguments) is not passed on, per the spec; extra arguments are ignored.
@@ -56,8 +55,8 @@ class BundleWriter {
   BundleWriter(const BundleWriter&) = delete;
   BundleWriter& operator=(const BundleWriter&) = delete;
 
-  void Ok(int32_t loaded);                   // /VMC/Ext/OK i
-  void Time(float seconds);                  // /VMC/Ext/T f
+  void Ok(int32_t loaded);                               // /VMC/Ext/OK i
+  void Time(float seconds);                              // /VMC/Ext/T f
   void RootPos(const glm::vec3& p, const glm::quat& q);  // /VMC/Ext/Root/Pos "root" 7f
   void BonePos(std::string_view bone, const glm::vec3& p, const glm::quat& q);
   void BlendVal(std::string_view name, float value);

@@ -19,7 +19,8 @@ PerformerFrame Performer::MakeFrame() const {
 
 size_t Performer::Encode(const PerformerFrame& frame, const BundleWriter::Emit& emit) {
   if (frame.local.size() != static_cast<size_t>(rig_->num_slots())) return 0;
-  rig_->Normalize(frame.local, frame.placement_position, frame.placement_rotation, scratch_, &pose_);
+  rig_->Normalize(frame.local, frame.placement_position, frame.placement_rotation, scratch_,
+                  &pose_);
   BundleWriter writer(max_datagram_, emit);
   writer.Ok(1);
   writer.Time(static_cast<float>(frame.seconds));

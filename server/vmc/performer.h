@@ -20,9 +20,9 @@ namespace posecast::vmc {
 // allocates) and when it was made.
 struct PerformerFrame {
   int64_t tick = -1;
-  int64_t tick_start_ns = 0;   // the tick's start (latency measurements)
-  int64_t input_ns = 0;        // receive time of the newest VMC input this pose carries, or 0
-  double seconds = 0.0;        // /VMC/Ext/T: the tick's time since the daemon started
+  int64_t tick_start_ns = 0;           // the tick's start (latency measurements)
+  int64_t input_ns = 0;                // receive time of the newest VMC input applied so far, or 0
+  double seconds = 0.0;                // /VMC/Ext/T: the tick's time since the daemon started
   std::vector<anim::Transform> local;  // one per skeleton slot
   std::vector<float> morphs;
   glm::vec3 placement_position{0.0f};

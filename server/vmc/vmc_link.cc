@@ -114,8 +114,8 @@ bool UdpSocket::Send(std::span<const uint8_t> bytes) {
          static_cast<ssize_t>(bytes.size());
 }
 
-MarionetteReceiver::MarionetteReceiver(std::unique_ptr<UdpSocket> socket,
-                                       MarionetteDecoder decoder, std::function<int64_t()> now)
+MarionetteReceiver::MarionetteReceiver(std::unique_ptr<UdpSocket> socket, MarionetteDecoder decoder,
+                                       std::function<int64_t()> now)
     : socket_(std::move(socket)),
       decoder_(std::move(decoder)),
       now_(std::move(now)),

@@ -1,13 +1,14 @@
 // The humanoid side of VMC without sockets: HumanBodyBones names and hierarchy, bone maps, the
 // glTF -> Unity conversion, the T-pose and the normalisation / retargeting round trip on the
 // default character (A-pose rest) and on rigs that face -Z.
+#include "server/vmc/humanoid.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
 #include "server/daemon/rig_asset.h"
-#include "server/vmc/humanoid.h"
 #include "server/vmc/humanoid_rig.h"
 #include "server/vmc/unity_frame.h"
 
@@ -43,8 +44,10 @@ Model Fk(const anim::Skeleton& s, std::span<const anim::Transform> local) {
   m.position.resize(local.size());
   for (size_t i = 0; i < local.size(); ++i) {
     const int p = s.parents[i];
-    mat[i] = p < 0 ? anim::ToMatrix(local[i]) : mat[static_cast<size_t>(p)] * anim::ToMatrix(local[i]);
-    m.rotation[i] = p < 0 ? local[i].rotation : m.rotation[static_cast<size_t>(p)] * local[i].rotation;
+    mat[i] =
+        p < 0 ? anim::ToMatrix(local[i]) : mat[static_cast<size_t>(p)] * anim::ToMatrix(local[i]);
+    m.rotation[i] =
+        p < 0 ? local[i].rotation : m.rotation[static_cast<size_t>(p)] * local[i].rotation;
     m.position[i] = glm::vec3(mat[i][3]);
   }
   return m;
@@ -54,17 +57,20 @@ Model Fk(const anim::Skeleton& s, std::span<const anim::Transform> local) {
 float AngleDeg(const glm::quat& a, const glm::quat& b) {
   const glm::quat d = glm::conjugate(a) * b;
   const float v = std::min(1.0f, glm::length(glm::vec3(d.x, d.y, d.z)));
-  return glm::degrees(2.0f * (d.w * d.w >= 0.5f ? std::asin(v) : std::acos(std::min(1.0f, std::fabs(d.w)))));
+  return glm::degrees(
+      2.0f * (d.w * d.w >= 0.5f ? std::asin(v) : std::acos(std::min(1.0f, std::fabs(d.w)))));
 }
 
 glm::vec3 Direction(const Model& m, int from, int to) {
-  return glm::normalize(m.position[static_cast<size_t>(to)] - m.position[static_cast<size_t>(from)]);
+  return glm::normalize(m.position[static_cast<size_t>(to)] -
+                        m.position[static_cast<size_t>(from)]);
 }
 
 HumanoidRig BuildDefault() {
   HumanoidRig rig;
   std::string error;
-  EXPECT_TRUE(HumanoidRig::Build(DefaultSkeleton(), DefaultCharacterMap(DefaultSkeleton()), &rig, &error))
+  EXPECT_TRUE(
+      HumanoidRig::Build(DefaultSkeleton(), DefaultCharacterMap(DefaultSkeleton()), &rig, &error))
       << error;
   return rig;
 }
@@ -85,18 +91,21 @@ void ApplyOverrides(const anim::Skeleton& s, const HumanoidRig& rig,
     const Model m = Fk(s, local);
     const int p = s.parents[static_cast<size_t>(slot)];
     const glm::quat parent = p < 0 ? glm::quat(1, 0, 0, 0) : m.rotation[static_cast<size_t>(p)];
-    local[static_cast<size_t>(slot)].rotation = glm::normalize(glm::conjugate(parent) * ov.rotation);
+    local[static_cast<size_t>(slot)].rotation =
+        glm::normalize(glm::conjugate(parent) * ov.rotation);
     if (ov.has_translation) {
       glm::mat4 pm(1.0f);
       if (p >= 0) {
         std::vector<glm::mat4> mats(local.size());
         for (size_t i = 0; i <= static_cast<size_t>(p); ++i) {
           const int pp = s.parents[i];
-          mats[i] = pp < 0 ? anim::ToMatrix(local[i]) : mats[static_cast<size_t>(pp)] * anim::ToMatrix(local[i]);
+          mats[i] = pp < 0 ? anim::ToMatrix(local[i])
+                           : mats[static_cast<size_t>(pp)] * anim::ToMatrix(local[i]);
         }
         pm = mats[static_cast<size_t>(p)];
       }
-      local[static_cast<size_t>(slot)].translation = glm::vec3(glm::inverse(pm) * glm::vec4(ov.translation, 1.0f));
+      local[static_cast<size_t>(slot)].translation =
+          glm::vec3(glm::inverse(pm) * glm::vec4(ov.translation, 1.0f));
     }
   }
 }
@@ -111,7 +120,8 @@ TEST(VmcHumanoid, BoneNamesFollowUnitysEnumAndHierarchy) {
   EXPECT_EQ(FindHumanBone("hips"), -1);  // case-sensitive, as Unity's Enum.Parse
   EXPECT_EQ(HumanBoneParent(FindHumanBone("Neck")), FindHumanBone("UpperChest"));
   EXPECT_EQ(HumanBoneParent(FindHumanBone("UpperChest")), FindHumanBone("Chest"));
-  EXPECT_EQ(HumanBoneParent(FindHumanBone("RightLittleDistal")), FindHumanBone("RightLittleIntermediate"));
+  EXPECT_EQ(HumanBoneParent(FindHumanBone("RightLittleDistal")),
+            FindHumanBone("RightLittleIntermediate"));
   EXPECT_EQ(HumanBoneParent(FindHumanBone("LeftIndexProximal")), FindHumanBone("LeftHand"));
   EXPECT_EQ(HumanBoneParent(0), -1);
   for (int b = 1; b < kHumanBoneCount; ++b) EXPECT_TRUE(IsHumanAncestor(0, b)) << HumanBoneName(b);
@@ -158,7 +168,8 @@ TEST(VmcHumanoid, JointsNamedLikeBonesMapWithoutATable) {
   const BoneMap defaults = DefaultCharacterMap(s);
   for (int b = 0; b < kHumanBoneCount; ++b) {
     const int slot = defaults.slot[static_cast<size_t>(b)];
-    if (slot >= 0) s.names[static_cast<size_t>(slot)] = "mixamorig:" + std::string(HumanBoneName(b));
+    if (slot >= 0)
+      s.names[static_cast<size_t>(slot)] = "mixamorig:" + std::string(HumanBoneName(b));
   }
   BoneMap map;
   std::vector<std::string> problems;
@@ -204,12 +215,20 @@ TEST(VmcHumanoidRig, TPoseStraightensArmsAndLegsOfTheAPose) {
   const Model t = Fk(s, rig.tpose());
   // The rest upper arm hangs 53 degrees below horizontal; in the T-pose it is along +X / -X.
   EXPECT_LT(Direction(rest, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")).y, -0.7f);
-  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)), 0, 1e-5f);
-  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "lowerarm_r"), Slot(s, "hand_r")) - glm::vec3(-1, 0, 0)), 0, 1e-5f);
-  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "thigh_l"), Slot(s, "calf_l")) - glm::vec3(0, -1, 0)), 0, 1e-5f);
-  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "calf_r"), Slot(s, "foot_r")) - glm::vec3(0, -1, 0)), 0, 1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(t, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)),
+      0, 1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(t, Slot(s, "lowerarm_r"), Slot(s, "hand_r")) - glm::vec3(-1, 0, 0)), 0,
+      1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(t, Slot(s, "thigh_l"), Slot(s, "calf_l")) - glm::vec3(0, -1, 0)), 0,
+      1e-5f);
+  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "calf_r"), Slot(s, "foot_r")) - glm::vec3(0, -1, 0)),
+              0, 1e-5f);
   // The spine, neck and head keep their rest rotations.
-  for (const char* j : {"pelvis", "spine_01", "spine_02", "spine_03", "neck", "head", "clavicle_l"}) {
+  for (const char* j :
+       {"pelvis", "spine_01", "spine_02", "spine_03", "neck", "head", "clavicle_l"}) {
     EXPECT_LT(AngleDeg(rest.rotation[Slot(s, j)], t.rotation[Slot(s, j)]), 1e-3f) << j;
   }
 }
@@ -232,7 +251,8 @@ TEST(VmcHumanoidRig, NormalisedBonesShowThePoseNotTheRestOffsets) {
   rig.Normalize(s.rest_pose, glm::vec3(0), glm::quat(1, 0, 0, 0), scratch, &pose);
   const glm::quat left_arm = pose.bones[FindHumanBone("LeftUpperArm")].rotation;
   EXPECT_NEAR(AngleDeg(left_arm, glm::quat(1, 0, 0, 0)), 53.13f, 0.1f);
-  EXPECT_NEAR(glm::length(left_arm * glm::vec3(1, 0, 0) - glm::vec3(0.6f, -0.8f, 0.0f)), 0.0f, 1e-4f);
+  EXPECT_NEAR(glm::length(left_arm * glm::vec3(1, 0, 0) - glm::vec3(0.6f, -0.8f, 0.0f)), 0.0f,
+              1e-4f);
   EXPECT_LT(AngleDeg(pose.bones[FindHumanBone("Head")].rotation, glm::quat(1, 0, 0, 0)), 1e-3f);
   EXPECT_LT(AngleDeg(pose.bones[FindHumanBone("Hips")].rotation, glm::quat(1, 0, 0, 0)), 1e-3f);
   // Hips: its model position; the others their offset from the humanoid parent.
@@ -255,9 +275,13 @@ TEST(VmcHumanoidRig, NormaliseThenRetargetReproducesThePose) {
   for (int trial = 0; trial < 50; ++trial) {
     std::vector<anim::Transform> pose = s.rest_pose;
     for (auto& t : pose) {
-      t.rotation = glm::normalize(t.rotation * glm::angleAxis(angle(rng), glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) + glm::vec3(1e-3f))));
+      t.rotation = glm::normalize(
+          t.rotation *
+          glm::angleAxis(angle(rng), glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) +
+                                                    glm::vec3(1e-3f))));
     }
-    pose[static_cast<size_t>(Slot(s, "pelvis"))].translation += glm::vec3(unit(rng), unit(rng), unit(rng)) * 0.2f;
+    pose[static_cast<size_t>(Slot(s, "pelvis"))].translation +=
+        glm::vec3(unit(rng), unit(rng), unit(rng)) * 0.2f;
     NormalizedPose n;
     rig.Normalize(pose, glm::vec3(0), glm::quat(1, 0, 0, 0), scratch, &n);
     rig.Retarget(n, overrides, world);
@@ -268,9 +292,13 @@ TEST(VmcHumanoidRig, NormaliseThenRetargetReproducesThePose) {
     for (int bone = 0; bone < kHumanBoneCount; ++bone) {
       const int slot = rig.map().slot[static_cast<size_t>(bone)];
       if (slot < 0) continue;
-      EXPECT_LT(AngleDeg(a.rotation[static_cast<size_t>(slot)], b.rotation[static_cast<size_t>(slot)]), 0.01f)
+      EXPECT_LT(
+          AngleDeg(a.rotation[static_cast<size_t>(slot)], b.rotation[static_cast<size_t>(slot)]),
+          0.01f)
           << HumanBoneName(bone);
-      EXPECT_LT(glm::length(a.position[static_cast<size_t>(slot)] - b.position[static_cast<size_t>(slot)]), 1e-5f)
+      EXPECT_LT(glm::length(a.position[static_cast<size_t>(slot)] -
+                            b.position[static_cast<size_t>(slot)]),
+                1e-5f)
           << HumanBoneName(bone);
     }
   }
@@ -283,7 +311,8 @@ TEST(VmcHumanoidRig, NormaliseThenRetargetReproducesThePose) {
   rig.Retarget(placed, overrides, world);
   const graph::JointOverride& hips = overrides[FindHumanBone("Hips")];
   EXPECT_TRUE(hips.model_space && hips.has_translation);
-  EXPECT_NEAR(glm::length(hips.translation - (turn * glm::vec3(0, 0.95f, 0) + glm::vec3(2, 0, 1))), 0, 1e-5f);
+  EXPECT_NEAR(glm::length(hips.translation - (turn * glm::vec3(0, 0.95f, 0) + glm::vec3(2, 0, 1))),
+              0, 1e-5f);
 }
 
 // A T-pose sender (identity everywhere) onto the A-pose rig: the rest-pose correction puts the
@@ -299,15 +328,23 @@ TEST(VmcHumanoidRig, TPoseSenderOnAnAPoseRigGivesItsTPose) {
   std::vector<anim::Transform> local = s.rest_pose;
   ApplyOverrides(s, rig, overrides, local);
   const Model m = Fk(s, local);
-  EXPECT_NEAR(glm::length(Direction(m, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)), 0, 1e-5f);
-  EXPECT_NEAR(glm::length(Direction(m, Slot(s, "upperarm_r"), Slot(s, "lowerarm_r")) - glm::vec3(-1, 0, 0)), 0, 1e-5f);
-  EXPECT_NEAR(glm::length(Direction(m, Slot(s, "thigh_r"), Slot(s, "calf_r")) - glm::vec3(0, -1, 0)), 0, 1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(m, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)),
+      0, 1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(m, Slot(s, "upperarm_r"), Slot(s, "lowerarm_r")) - glm::vec3(-1, 0, 0)),
+      0, 1e-5f);
+  EXPECT_NEAR(
+      glm::length(Direction(m, Slot(s, "thigh_r"), Slot(s, "calf_r")) - glm::vec3(0, -1, 0)), 0,
+      1e-5f);
   // Raw local identity rotations instead (no correction) would point the arm along its joint
   // frame's axes: the correction is what makes the difference.
   std::vector<anim::Transform> raw = s.rest_pose;
   raw[static_cast<size_t>(Slot(s, "upperarm_l"))].rotation = glm::quat(1, 0, 0, 0);
   const Model r = Fk(s, raw);
-  EXPECT_GT(glm::length(Direction(r, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)), 0.1f);
+  EXPECT_GT(
+      glm::length(Direction(r, Slot(s, "upperarm_l"), Slot(s, "lowerarm_l")) - glm::vec3(1, 0, 0)),
+      0.1f);
 }
 
 // A rig turned to face -Z: the same pose gives the same normalised bones (the facing comes from
@@ -333,7 +370,9 @@ TEST(VmcHumanoidRig, RigsFacingMinusZNormaliseTheSame) {
   b.Normalize(pose_b, glm::vec3(0), glm::quat(1, 0, 0, 0), sb, &nb);
   for (int bone = 0; bone < kHumanBoneCount; ++bone) {
     if (!na.present[static_cast<size_t>(bone)]) continue;
-    EXPECT_LT(AngleDeg(na.bones[static_cast<size_t>(bone)].rotation, nb.bones[static_cast<size_t>(bone)].rotation), 0.01f)
+    EXPECT_LT(AngleDeg(na.bones[static_cast<size_t>(bone)].rotation,
+                       nb.bones[static_cast<size_t>(bone)].rotation),
+              0.01f)
         << HumanBoneName(bone);
   }
   EXPECT_LT(glm::length(na.bones[0].position - nb.bones[0].position), 1e-5f);

@@ -66,7 +66,8 @@ TEST(VmcLink, AReceiverThreadPublishesWhatArrives) {
   ASSERT_NE(socket, nullptr) << error;
   const uint16_t port = socket->local_port();
   ASSERT_NE(port, 0);
-  MarionetteReceiver receiver(std::move(socket), MarionetteDecoder({}, SourceFilter(), nullptr), Now);
+  MarionetteReceiver receiver(std::move(socket), MarionetteDecoder({}, SourceFilter(), nullptr),
+                              Now);
   receiver.Start();
   auto sender = UdpSocket::Connect("127.0.0.1", port, &error);
   ASSERT_NE(sender, nullptr) << error;
@@ -86,7 +87,8 @@ TEST(VmcLink, AReceiverThreadPublishesWhatArrives) {
     seen = in.pose.present[FindHumanBone("Head")];
     if (seen) {
       EXPECT_GE(in.received_ns[FindHumanBone("Head")], sent);
-      EXPECT_NEAR(in.pose.bones[FindHumanBone("Head")].rotation.y, -0.7071068f, 1e-6f);  // glTF frame
+      EXPECT_NEAR(in.pose.bones[FindHumanBone("Head")].rotation.y, -0.7071068f,
+                  1e-6f);  // glTF frame
     }
   }
   EXPECT_TRUE(seen);
@@ -100,8 +102,8 @@ TEST(VmcLink, ASenderThreadSendsEveryPublishedFrameWhole) {
   const auto asset = daemon::LoadRigAsset("default", "default", &error);
   ASSERT_NE(asset, nullptr) << error;
   HumanoidRig rig;
-  ASSERT_TRUE(HumanoidRig::Build(asset->rig->skeleton, DefaultCharacterMap(asset->rig->skeleton), &rig,
-                                 &error));
+  ASSERT_TRUE(HumanoidRig::Build(asset->rig->skeleton, DefaultCharacterMap(asset->rig->skeleton),
+                                 &rig, &error));
   auto listener = UdpSocket::Bind("127.0.0.1", 0, &error);
   ASSERT_NE(listener, nullptr) << error;
   auto out = UdpSocket::Connect("127.0.0.1", listener->local_port(), &error);
@@ -110,7 +112,8 @@ TEST(VmcLink, ASenderThreadSendsEveryPublishedFrameWhole) {
   sender.Start();
   for (int tick = 0; tick < 5; ++tick) {
     PerformerFrame& f = sender.back();
-    std::copy(asset->rig->skeleton.rest_pose.begin(), asset->rig->skeleton.rest_pose.end(), f.local.begin());
+    std::copy(asset->rig->skeleton.rest_pose.begin(), asset->rig->skeleton.rest_pose.end(),
+              f.local.begin());
     f.tick = tick;
     sender.Publish();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -121,11 +124,11 @@ TEST(VmcLink, ASenderThreadSendsEveryPublishedFrameWhole) {
   for (int n; (n = listener->Receive(buffer, &from, 200)) >= 0;) {
     ++datagrams;
     EXPECT_LE(n, static_cast<int>(kMaxDatagramBytes));
-    const ParseStats s = ParseDatagram(std::span<const uint8_t>(buffer.data(), static_cast<size_t>(n)),
-                                       [&](const VmcMessage& m) {
-                                         bones += m.kind == VmcMessage::Kind::kBonePos;
-                                         applies += m.kind == VmcMessage::Kind::kBlendApply;
-                                       });
+    const ParseStats s = ParseDatagram(
+        std::span<const uint8_t>(buffer.data(), static_cast<size_t>(n)), [&](const VmcMessage& m) {
+          bones += m.kind == VmcMessage::Kind::kBonePos;
+          applies += m.kind == VmcMessage::Kind::kBlendApply;
+        });
     EXPECT_EQ(s.malformed, 0);
   }
   sender.Stop();

@@ -1,16 +1,17 @@
 // VMC in without sockets, on simulated time: which senders are heard, unknown names warned about
 // once, blend values committed at Apply; a bone holds for 2 s then fades over 0.5 s, only changes
 // reach the entity, weight and mask confine the input, and a tick's Apply never allocates.
+#include "server/vmc/marionette.h"
+
 #include <gtest/gtest.h>
 #include <lo/lo.h>
 
 #include <string>
 #include <vector>
 
-#include "support/alloc_counter.h"
 #include "server/daemon/rig_asset.h"
-#include "server/vmc/marionette.h"
 #include "server/vmc/unity_frame.h"
+#include "support/alloc_counter.h"
 
 namespace posecast::vmc {
 namespace {
@@ -59,7 +60,9 @@ struct Fixture {
                                    &rig, &error))
         << error;
   }
-  int Slot(const char* bone) const { return rig.map().slot[static_cast<size_t>(FindHumanBone(bone))]; }
+  int Slot(const char* bone) const {
+    return rig.map().slot[static_cast<size_t>(FindHumanBone(bone))];
+  }
 };
 
 // Records what the driver changes.
@@ -71,7 +74,9 @@ struct Recorder final : MarionetteSink {
     float morph = 0;
   };
   std::vector<Call> calls;
-  void SetOverride(int slot, const graph::JointOverride& o) override { calls.push_back({'s', slot, o}); }
+  void SetOverride(int slot, const graph::JointOverride& o) override {
+    calls.push_back({'s', slot, o});
+  }
   void ClearOverride(int slot) override { calls.push_back({'c', slot, {}}); }
   void SetMorph(int index, float w) override { calls.push_back({'m', index, {}, w}); }
 };
@@ -111,10 +116,11 @@ TEST(VmcMarionette, TakesBonesAsTheyComeAndWarnsOnceAboutUnknownNames) {
   ASSERT_TRUE(d.Receive(Bone("Head", q, glm::vec3(1, 2, 3)), lo, 7 * kMs, in));
   const size_t head = static_cast<size_t>(FindHumanBone("Head"));
   EXPECT_TRUE(in.pose.present[head]);
-  EXPECT_NEAR(glm::length(glm::vec4(in.pose.bones[head].rotation.x, in.pose.bones[head].rotation.y,
-                                    in.pose.bones[head].rotation.z, in.pose.bones[head].rotation.w) -
-                          glm::vec4(q.x, -q.y, -q.z, q.w)),
-              0.0f, 1e-6f);
+  EXPECT_NEAR(
+      glm::length(glm::vec4(in.pose.bones[head].rotation.x, in.pose.bones[head].rotation.y,
+                            in.pose.bones[head].rotation.z, in.pose.bones[head].rotation.w) -
+                  glm::vec4(q.x, -q.y, -q.z, q.w)),
+      0.0f, 1e-6f);
   EXPECT_EQ(in.pose.bones[head].position, glm::vec3(-1, 2, 3));
   EXPECT_EQ(in.received_ns[head], 7 * kMs);
   EXPECT_EQ(in.newest_ns, 7 * kMs);
@@ -203,7 +209,8 @@ TEST(VmcMarionette, WeightAndMaskConfineTheInput) {
   MarionetteOptions options;  // arms only (the left one and everything below it), at 0.5
   options.weight = 0.5f;
   for (int b = 0; b < kHumanBoneCount; ++b) {
-    options.mask[static_cast<size_t>(b)] = IsHumanAncestor(FindHumanBone("LeftShoulder"), b) ? 1.0f : 0.0f;
+    options.mask[static_cast<size_t>(b)] =
+        IsHumanAncestor(FindHumanBone("LeftShoulder"), b) ? 1.0f : 0.0f;
   }
   MarionetteDriver driver(f.rig, options, {});
   Recorder r;
@@ -238,7 +245,8 @@ TEST(VmcMarionette, ATicksApplyNeverAllocates) {
     void SetMorph(int, float) override { ++calls; }
   } sink;
   const long before = test::AllocationCount();
-  for (int64_t t = 0; t < 200; ++t) driver.Apply(in, kMs + t * 16 * kMs, sink);  // holds, fades, clears
+  for (int64_t t = 0; t < 200; ++t)
+    driver.Apply(in, kMs + t * 16 * kMs, sink);  // holds, fades, clears
   EXPECT_EQ(test::AllocationCount(), before);
   EXPECT_GT(sink.calls, 22);
 }

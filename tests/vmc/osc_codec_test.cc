@@ -2,6 +2,8 @@
 // Blend/Apply last; datagrams from other OSC writers (liblo's own serialiser, as oscsend uses)
 // are read as plain messages and bundles, nested ones too; bad bytes are counted, never read
 // past. The Performer's tick for the default character.
+#include "server/vmc/osc_codec.h"
+
 #include <gtest/gtest.h>
 #include <lo/lo.h>
 
@@ -12,7 +14,6 @@
 
 #include "server/daemon/rig_asset.h"
 #include "server/vmc/humanoid_rig.h"
-#include "server/vmc/osc_codec.h"
 #include "server/vmc/performer.h"
 
 namespace posecast::vmc {
@@ -55,16 +56,16 @@ lo_message BonePos(const char* name, float px, float qy, float qw) {
 
 TEST(VmcOsc, BundlesStayWithinTheDatagramBudgetCompleteAndInOrder) {
   std::vector<Datagram> datagrams;
-  BundleWriter w(kMaxDatagramBytes, [&](std::span<const uint8_t> d) {
-    datagrams.emplace_back(d.begin(), d.end());
-  });
+  BundleWriter w(kMaxDatagramBytes,
+                 [&](std::span<const uint8_t> d) { datagrams.emplace_back(d.begin(), d.end()); });
   w.Ok(1);
   w.Time(12.5f);
   w.RootPos(glm::vec3(1, 2, 3), glm::quat(1, 0, 0, 0));
   for (int b = 0; b < kHumanBoneCount; ++b) {
     w.BonePos(HumanBoneName(b), glm::vec3(0.1f * static_cast<float>(b)), glm::quat(1, 0, 0, 0));
   }
-  for (int i = 0; i < 80; ++i) w.BlendVal("blend_shape_" + std::to_string(i), 0.01f * static_cast<float>(i));
+  for (int i = 0; i < 80; ++i)
+    w.BlendVal("blend_shape_" + std::to_string(i), 0.01f * static_cast<float>(i));
   w.BlendApply();
   const size_t bytes = w.Finish();
   ASSERT_GE(datagrams.size(), 5u);
@@ -144,8 +145,9 @@ TEST(VmcOsc, IgnoresWrongTypesTooFewArgumentsAndOtherAddresses) {
 }
 
 TEST(VmcOsc, ReadsNestedBundlesAndCountsBadBytes) {
-  lo_bundle outer = lo_bundle_new(LO_TT_IMMEDIATE);
-  lo_bundle inner = lo_bundle_new(LO_TT_IMMEDIATE);
+  const lo_timetag immediate = {0u, 1u};  // LO_TT_IMMEDIATE is a C compound literal
+  lo_bundle outer = lo_bundle_new(immediate);
+  lo_bundle inner = lo_bundle_new(immediate);
   lo_bundle_add_message(inner, "/VMC/Ext/Bone/Pos", BonePos("Neck", 0, 0, 1));
   lo_bundle_add_message(outer, "/VMC/Ext/Bone/Pos", BonePos("Hips", 0, 0, 1));
   lo_bundle_add_bundle(outer, inner);
@@ -165,7 +167,8 @@ TEST(VmcOsc, ReadsNestedBundlesAndCountsBadBytes) {
   // it; a cut at an element's end is a shorter, valid bundle.
   std::vector<size_t> ends = {16};
   for (size_t at = 16; at + 4 <= d.size();) {
-    at += 4 + ((size_t{d[at]} << 24) | (size_t{d[at + 1]} << 16) | (size_t{d[at + 2]} << 8) | d[at + 3]);
+    at += 4 + ((size_t{d[at]} << 24) | (size_t{d[at + 1]} << 16) | (size_t{d[at + 2]} << 8) |
+               d[at + 3]);
     ends.push_back(at);
   }
   for (size_t n = 1; n < d.size(); ++n) {
@@ -205,9 +208,8 @@ TEST(VmcPerformer, OneTickOfTheDefaultCharacter) {
   frame.morphs = {0.5f};
   frame.seconds = 3.0;
   std::vector<Datagram> datagrams;
-  const size_t bytes = performer.Encode(frame, [&](std::span<const uint8_t> d) {
-    datagrams.emplace_back(d.begin(), d.end());
-  });
+  const size_t bytes = performer.Encode(
+      frame, [&](std::span<const uint8_t> d) { datagrams.emplace_back(d.begin(), d.end()); });
   std::vector<Seen> all;
   for (const Datagram& d : datagrams) {
     EXPECT_LE(d.size(), kMaxDatagramBytes);

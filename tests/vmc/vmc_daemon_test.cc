@@ -7,8 +7,8 @@
 //     receiving daemon's take of that input replays bit for bit.
 // Poses are read with the client library's pose query (joint world transforms at a tick);
 // `posecast pose HOST:PORT ENTITY --joints head,neck` (issue 17) is the command-line form.
-#include <gtest/gtest.h>
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -54,8 +54,8 @@ constexpr double kMinBoneRate = 50.0;
 constexpr double kMinBoneRateUnderSanitizer = 20.0;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("posecast_vmc_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("posecast_vmc_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -254,7 +254,8 @@ id = "twin"
   EXPECT_LT(AngleDeg(rest_local, twin_rel), 10.0f);
   // Turned about the up axis: the turn, seen in the model frame, is about +-Y; a turn about
   // Unity's +Y (left-handed) looks to the character's right, glTF's -X.
-  const glm::quat turn = head_model * glm::conjugate(rest_local) * puppet_rel * glm::conjugate(head_model);
+  const glm::quat turn =
+      head_model * glm::conjugate(rest_local) * puppet_rel * glm::conjugate(head_model);
   const glm::vec3 axis = glm::normalize(glm::vec3(turn.x, turn.y, turn.z));
   EXPECT_GT(std::fabs(axis.y), 0.999f) << axis.x << " " << axis.y << " " << axis.z;
   const glm::vec3 forward = turn * glm::vec3(0, 0, 1);
@@ -285,8 +286,8 @@ vmc = { in = "127.0.0.1:0" }
 id = "src"
 params = { speed = 1.5 }
 )");
-  DaemonProcess a({"--listen", "127.0.0.1:0", "--config", src_config, "--for", "60s",
-                   "--vmc-out", "127.0.0.1:" + vmc_port, "--vmc-entity", "src"});
+  DaemonProcess a({"--listen", "127.0.0.1:0", "--config", src_config, "--for", "60s", "--vmc-out",
+                   "127.0.0.1:" + vmc_port, "--vmc-entity", "src"});
   const uint16_t port_a = a.Port();
   ASSERT_NE(port_a, 0) << a.Log();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
@@ -301,10 +302,11 @@ params = { speed = 1.5 }
   const float h = dst->rig_state->size_h;
   // The humanoid joints (the rig's root joint is not a VMC bone).
   std::vector<int> joints;
-  for (const char* name : {"pelvis", "spine_01", "spine_02", "spine_03", "neck", "head",
-                           "clavicle_l", "upperarm_l", "lowerarm_l", "hand_l", "clavicle_r",
-                           "upperarm_r", "lowerarm_r", "hand_r", "thigh_l", "calf_l", "foot_l",
-                           "toe_l", "thigh_r", "calf_r", "foot_r", "toe_r"}) {
+  for (const char* name :
+       {"pelvis",     "spine_01",   "spine_02",   "spine_03", "neck",       "head",
+        "clavicle_l", "upperarm_l", "lowerarm_l", "hand_l",   "clavicle_r", "upperarm_r",
+        "lowerarm_r", "hand_r",     "thigh_l",    "calf_l",   "foot_l",     "toe_l",
+        "thigh_r",    "calf_r",     "foot_r",     "toe_r"}) {
     joints.push_back(JointIndex(*dst, name));
     ASSERT_GE(joints.back(), 0) << name;
   }
@@ -319,7 +321,8 @@ params = { speed = 1.5 }
       for (int axis = 0; axis < 3; ++axis) {
         glm::vec3 e(0.0f);
         e[axis] = 0.1f * h;
-        worst = std::max(worst, glm::length((a.position + a.rotation * e) - (b.position + b.rotation * e)));
+        worst = std::max(
+            worst, glm::length((a.position + a.rotation * e) - (b.position + b.rotation * e)));
       }
     }
     return worst;

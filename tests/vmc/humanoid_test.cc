@@ -11,6 +11,7 @@
 #include "server/daemon/rig_asset.h"
 #include "server/vmc/humanoid_rig.h"
 #include "server/vmc/unity_frame.h"
+#include "test_support.h"
 
 namespace posecast::vmc {
 namespace {
@@ -376,6 +377,93 @@ TEST(VmcHumanoidRig, RigsFacingMinusZNormaliseTheSame) {
         << HumanBoneName(bone);
   }
   EXPECT_LT(glm::length(na.bones[0].position - nb.bones[0].position), 1e-5f);
+}
+
+}  // namespace
+}  // namespace posecast::vmc
+
+namespace posecast::vmc {
+namespace {
+
+// CesiumMan: a rig with unnamed joints (a bones table), Z-up in the file under a root node, and
+// facing along X; mapped by its joints' places (no hands: its forearms end the arms).
+const std::vector<std::pair<std::string, std::string>> kCesiumManBones = {
+    {"Hips", "#2"},           {"Spine", "#11"},         {"Chest", "#12"},
+    {"Neck", "#19"},          {"Head", "#20"},          {"LeftShoulder", "#16"},
+    {"LeftUpperArm", "#17"},  {"LeftLowerArm", "#18"},  {"RightShoulder", "#13"},
+    {"RightUpperArm", "#14"}, {"RightLowerArm", "#15"}, {"LeftUpperLeg", "#7"},
+    {"LeftLowerLeg", "#8"},   {"LeftFoot", "#9"},       {"LeftToes", "#10"},
+    {"RightUpperLeg", "#3"},  {"RightLowerLeg", "#4"},  {"RightFoot", "#5"},
+    {"RightToes", "#6"}};
+
+TEST(VmcHumanoidRig, OtherRigsThroughABonesTable) {
+  POSECAST_REQUIRE_SHARED("assets");
+  std::string error;
+  const auto cesium = daemon::LoadRigAsset(
+      "cesium", (::posecast::testing::SharedDir() / "assets" / "cesium_man.gltf").string(), &error);
+  ASSERT_NE(cesium, nullptr) << error;
+  const anim::Skeleton& s = cesium->rig->skeleton;
+  BoneMap map;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(BuildBoneMap(s, kCesiumManBones, &map, &problems))
+      << ::testing::PrintToString(problems);
+  EXPECT_EQ(map.mapped(), 19);
+  HumanoidRig rig;
+  ASSERT_TRUE(HumanoidRig::Build(s, map, &rig, &error)) << error;
+  EXPECT_GT(AngleDeg(rig.facing(), glm::quat(1, 0, 0, 0)), 45.0f);  // not a +Z-facing rig
+  // Its T-pose: arms along its own lateral axis, legs down (model space, Y up).
+  const Model t = Fk(s, rig.tpose());
+  const glm::vec3 left = glm::conjugate(rig.facing()) * glm::vec3(1, 0, 0);
+  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "#17"), Slot(s, "#18")) - left), 0, 1e-4f);
+  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "#14"), Slot(s, "#15")) + left), 0, 1e-4f);
+  EXPECT_NEAR(glm::length(Direction(t, Slot(s, "#3"), Slot(s, "#4")) - glm::vec3(0, -1, 0)), 0,
+              1e-4f);
+
+  // From the default character (A-pose, +Z) to CesiumMan: what arrives is what was sent, bone by
+  // bone (CesiumMan lacks the UpperChest: its Neck takes the composed rotation).
+  const HumanoidRig source = BuildDefault();
+  const anim::Skeleton& ds = DefaultSkeleton();
+  HumanoidRig::Scratch a, b;
+  a.Resize(source.num_slots());
+  b.Resize(rig.num_slots());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> angle(-0.6f, 0.6f), unit(-1.0f, 1.0f);
+  std::array<graph::JointOverride, kHumanBoneCount> overrides;
+  std::array<glm::quat, kHumanBoneCount> world;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<anim::Transform> pose = ds.rest_pose;
+    for (auto& tr : pose) {
+      tr.rotation = glm::normalize(
+          tr.rotation *
+          glm::angleAxis(angle(rng), glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) +
+                                                    glm::vec3(1e-3f))));
+    }
+    pose[0] = ds.rest_pose[0];
+    NormalizedPose sent, arrived;
+    source.Normalize(pose, glm::vec3(0), glm::quat(1, 0, 0, 0), a, &sent);
+    rig.Retarget(sent, overrides, world);
+    std::vector<anim::Transform> local = s.rest_pose;
+    ApplyOverrides(s, rig, overrides, local);
+    rig.Normalize(local, glm::vec3(0), glm::quat(1, 0, 0, 0), b, &arrived);
+    // Compare normalised world rotations (composed down each humanoid hierarchy).
+    auto worlds = [](const NormalizedPose& p) {
+      std::array<glm::quat, kHumanBoneCount> w;
+      for (int bone = 0; bone < kHumanBoneCount; ++bone) {
+        glm::quat q(1, 0, 0, 0);
+        for (int x = bone; x >= 0; x = HumanBoneParent(x)) {
+          if (p.present[static_cast<size_t>(x)]) q = p.bones[static_cast<size_t>(x)].rotation * q;
+        }
+        w[static_cast<size_t>(bone)] = q;
+      }
+      return w;
+    };
+    const auto ws = worlds(sent), wa = worlds(arrived);
+    for (int bone = 0; bone < kHumanBoneCount; ++bone) {
+      if (!arrived.present[static_cast<size_t>(bone)]) continue;
+      EXPECT_LT(AngleDeg(ws[static_cast<size_t>(bone)], wa[static_cast<size_t>(bone)]), 0.01f)
+          << HumanBoneName(bone);
+    }
+  }
 }
 
 }  // namespace

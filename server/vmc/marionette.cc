@@ -104,7 +104,8 @@ bool MarionetteDecoder::Receive(std::span<const uint8_t> datagram, const SourceA
         } else {
           const int bone = FindHumanBone(m.name);
           if (bone < 0) {
-            WarnOnce("bone", m.name, counters_.unknown_bones);
+            // Senders may send every enum value, LastBone included (the spec says so): no bone.
+            if (m.name != "LastBone") WarnOnce("bone", m.name, counters_.unknown_bones);
             return;
           }
           state.pose.bones[static_cast<size_t>(bone)] = pose;

@@ -126,6 +126,7 @@ TEST(VmcMarionette, TakesBonesAsTheyComeAndWarnsOnceAboutUnknownNames) {
   EXPECT_EQ(in.newest_ns, 7 * kMs);
   d.Receive(Bone("Tail", q), lo, 8 * kMs, in);
   d.Receive(Bone("Tail", q), lo, 9 * kMs, in);
+  d.Receive(Bone("LastBone", q), lo, 9 * kMs, in);  // the enum's end, sent by some: no warning
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_EQ(warnings[0], "unknown bone 'Tail' ignored");
   EXPECT_EQ(d.counters().unknown_bones, 2u);

@@ -8,7 +8,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "anim/default_rig/sha256.h"
+#include <poll.h>
+
+#include "protocol/crypto.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
 
@@ -665,7 +667,7 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     if (in) {
       std::vector<uint8_t> cached((std::istreambuf_iterator<char>(in)),
                                   std::istreambuf_iterator<char>());
-      if (default_rig::Sha256(cached) == hash) {
+      if (protocol::Sha256(cached) == hash) {
         assets_[hash] = cached;
         *bytes = std::move(cached);
         return true;
@@ -690,7 +692,7 @@ bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>*
     total = chunk.total_bytes;
     out.insert(out.end(), chunk.data.begin(), chunk.data.end());
   } while (out.size() < total);
-  if (default_rig::Sha256(out) != hash) {
+  if (protocol::Sha256(out) != hash) {
     *error = "asset bytes do not match their content hash";
     return false;
   }

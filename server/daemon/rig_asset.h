@@ -27,6 +27,7 @@ struct LoadedRig {
   std::vector<std::string> joint_names;  // palette order
   std::vector<std::string> morph_names;  // the skinned mesh's target names (empty: unnamed)
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
+  std::vector<std::string> warnings;  // the importer's, one line each (logged when loaded)
 };
 
 // What the stream needs of an imported asset's first skin, built as every daemon builds it:
@@ -48,7 +49,5 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
 
 // world(meshNode) from a local pose (one Transform per slot); identity without a mesh slot.
 glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local);
-
-std::string HashHex(const protocol::ContentHash& hash);
 
 }  // namespace posecast::daemon

@@ -51,7 +51,8 @@ class VmcLive {
   // Tick thread (the engine's input hook, after the Puppet's; and the evaluated hook).
   void OnInput(int64_t tick, int advance);
   void OnEvaluated(int64_t tick, int advance);
-  // Stops the threads and clears the overrides it set (the engine must no longer tick).
+  // Stops the receiver and sender threads (the engine must no longer tick; the instances keep
+  // the overrides last set, as the daemon is shutting down).
   void Stop();
 
   // The newest VMC input a tick applied: that tick and the datagram's receive time.

@@ -199,6 +199,55 @@ TEST(VmcMarionette, ABoneHoldsTwoSecondsThenFadesOverHalfASecond) {
   EXPECT_EQ(r.calls[0].o.weight, 1.0f);
 }
 
+// Positions move the character only through the root and the Hips; a sender's positions of other
+// bones (some send the rig's offsets, some zeros) change nothing.
+TEST(VmcMarionette, OnlyTheRootAndHipsPositionsMoveTheCharacter) {
+  Fixture f;
+  MarionetteDecoder d({}, SourceFilter(), nullptr);
+  MarionetteInput in = d.MakeInput();
+  MarionetteOptions options;
+  options.mask = MarionetteOptions::MaskAll();
+  MarionetteDriver driver(f.rig, options, {});
+  const SourceAddress lo = Addr("127.0.0.1");
+  const glm::quat nod = GltfToUnity(glm::angleAxis(glm::radians(20.0f), glm::vec3(1, 0, 0)));
+  d.Receive(Bone("Hips", glm::quat(1, 0, 0, 0), glm::vec3(0.5f, 1.0f, 0.25f)), lo, kMs, in);
+  d.Receive(Bone("Head", nod, glm::vec3(0.0f, 0.1f, 0.0f)), lo, kMs, in);
+  Recorder r;
+  driver.Apply(in, kMs, r);
+  ASSERT_EQ(r.calls.size(), 2u);
+  const Recorder::Call hips = r.calls[0], head = r.calls[1];
+  EXPECT_EQ(hips.index, f.Slot("Hips"));
+  EXPECT_TRUE(hips.o.model_space && hips.o.has_translation);
+  // Unity (0.5, 1, 0.25) is glTF (-0.5, 1, 0.25).
+  EXPECT_NEAR(glm::length(hips.o.translation - glm::vec3(-0.5f, 1.0f, 0.25f)), 0.0f, 1e-6f);
+  EXPECT_EQ(head.index, f.Slot("Head"));
+  EXPECT_FALSE(head.o.has_translation);
+  // The head sent again with another position: the same override, so nothing is written.
+  d.Receive(Bone("Head", nod, glm::vec3(3.0f, -2.0f, 7.0f)), lo, 2 * kMs, in);
+  r.calls.clear();
+  driver.Apply(in, 2 * kMs, r);
+  EXPECT_TRUE(r.calls.empty());
+  // The Hips moved: its translation follows; the root's position and turn compose onto it.
+  d.Receive(Bone("Hips", glm::quat(1, 0, 0, 0), glm::vec3(0.0f, 1.0f, 0.0f)), lo, 3 * kMs, in);
+  lo_message root = lo_message_new();
+  const glm::quat turn = glm::angleAxis(glm::radians(90.0f), glm::vec3(0, 1, 0));  // Unity
+  lo_message_add(root, "sfffffff", "root", 2.0f, 0.0f, 0.0f, turn.x, turn.y, turn.z, turn.w);
+  d.Receive(Message("/VMC/Ext/Root/Pos", root), lo, 3 * kMs, in);
+  r.calls.clear();
+  driver.Apply(in, 3 * kMs, r);
+  ASSERT_FALSE(r.calls.empty());
+  EXPECT_EQ(r.calls[0].index, f.Slot("Hips"));
+  const glm::quat turn_gltf = UnityToGltf(turn);
+  EXPECT_NEAR(glm::length(r.calls[0].o.translation -
+                          (turn_gltf * glm::vec3(0, 1, 0) + glm::vec3(-2, 0, 0))),
+              0.0f, 1e-5f);
+  for (const Recorder::Call& c : r.calls) {
+    if (c.index != f.Slot("Hips")) {
+      EXPECT_FALSE(c.o.has_translation) << c.index;
+    }
+  }
+}
+
 TEST(VmcMarionette, WeightAndMaskConfineTheInput) {
   Fixture f;
   MarionetteDecoder d({}, SourceFilter(), nullptr);

@@ -3,15 +3,21 @@
 // tick through the daemon's glue (overrides on the instance, recorded for takes).
 #include <gtest/gtest.h>
 #include <lo/lo.h>
+#include <sys/wait.h>
 
 #include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "server/daemon/config.h"
 #include "server/daemon/engine.h"
+#include "server/daemon/live_input.h"
 #include "server/daemon/vmc_live.h"
 #include "server/vmc/vmc_link.h"
 #include "support/alloc_counter.h"
+#include "test_support.h"
 
 namespace posecast::daemon {
 namespace {
@@ -173,6 +179,178 @@ TEST(VmcConfig, TwoInputsOnOnePortIsALoadError) {
   EXPECT_NE(problems[0].find("bind: Address already in use"), std::string::npos) << problems[0];
 }
 
+std::vector<uint8_t> Serialise(lo_message m, const char* path) {
+  size_t size = 0;
+  void* bytes = lo_message_serialise(m, path, nullptr, &size);
+  std::vector<uint8_t> d(static_cast<uint8_t*>(bytes), static_cast<uint8_t*>(bytes) + size);
+  free(bytes);
+  lo_message_free(m);
+  return d;
+}
+
+std::vector<uint8_t> BlendBundle(std::initializer_list<std::pair<const char*, float>> values) {
+  lo_bundle b = lo_bundle_new(LO_TT_IMMEDIATE);
+  for (const auto& [name, v] : values) {
+    lo_message m = lo_message_new();
+    lo_message_add(m, "sf", name, v);
+    lo_bundle_add_message(b, "/VMC/Ext/Blend/Val", m);
+  }
+  lo_bundle_add_message(b, "/VMC/Ext/Blend/Apply", lo_message_new());
+  size_t size = 0;
+  void* bytes = lo_bundle_serialise(b, nullptr, &size);
+  std::vector<uint8_t> d(static_cast<uint8_t*>(bytes), static_cast<uint8_t*>(bytes) + size);
+  free(bytes);
+  lo_bundle_free_recursive(b);
+  return d;
+}
+
+// Sends `datagram` to 127.0.0.1:port, then ticks (the live hooks as the daemon sets them, or
+// `tick` itself) until `done`, at most ~3 s. Returns the tick reached.
+template <class Tick, class Done>
+int64_t SendAndTick(uint16_t port, const std::vector<uint8_t>& datagram, int64_t first, Tick tick,
+                    Done done) {
+  std::string error;
+  auto sender = vmc::UdpSocket::Connect("127.0.0.1", port, &error);
+  EXPECT_NE(sender, nullptr) << error;
+  if (sender == nullptr || !sender->Send(datagram)) return first;
+  int64_t t = first;
+  for (; t < first + 600 && !done(); ++t) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    tick(t);
+  }
+  return t;
+}
+
+// Morph weights by name: a target is reached by its own name (ignoring case) unless the
+// blendshapes table gives it a VMC name, which then replaces it. Bundles and plain messages.
+TEST(VmcConfig, BlendshapesReachMorphTargetsByNameOrThroughTheTable) {
+  const ConfigResult r = Parse(R"(
+[[entities]]
+id = "plain"
+vmc = { in = "127.0.0.1:0" }
+[[entities]]
+id = "mapped"
+vmc = { in = "127.0.0.1:0", blendshapes = { Joy = "breathe" } }
+)");
+  ASSERT_TRUE(r.config) << Problems(r);
+  EngineFixture f(*r.config);
+  std::vector<std::string> problems;
+  auto live = VmcLive::Open(*r.config, "cfg.toml", f.engine, nullptr, f.log, &problems);
+  ASSERT_NE(live, nullptr) << ::testing::PrintToString(problems);
+  live->Start();
+  const std::vector<uint16_t> ports = live->input_ports();
+  ASSERT_EQ(ports.size(), 2u);
+  const uint32_t plain = f.engine.FindEntityByName("plain");
+  const uint32_t mapped = f.engine.FindEntityByName("mapped");
+  ASSERT_EQ(f.engine.mutable_morphs(plain).size(), 1u);
+  const float rest = f.engine.mutable_morphs(plain)[0];
+  auto tick = [&](int64_t t) { live->OnInput(t, 1); };
+  // One bundle with both names, to each entity: each takes the name it knows.
+  const std::vector<uint8_t> both = BlendBundle({{"Breathe", 0.25f}, {"Joy", 0.75f}});
+  int64_t t = SendAndTick(ports[0], both, 1, tick,
+                          [&] { return f.engine.mutable_morphs(plain)[0] != rest; });
+  EXPECT_EQ(f.engine.mutable_morphs(plain)[0], 0.25f);
+  t = SendAndTick(ports[1], both, t, tick,
+                  [&] { return f.engine.mutable_morphs(mapped)[0] != rest; });
+  EXPECT_EQ(f.engine.mutable_morphs(mapped)[0], 0.75f);
+  // Plain messages: a value waits for Blend/Apply; the target's own name no longer reaches a
+  // renamed target.
+  lo_message joy = lo_message_new();
+  lo_message_add(joy, "sf", "joy", 0.5f);
+  lo_message breathe = lo_message_new();
+  lo_message_add(breathe, "sf", "breathe", 1.0f);
+  std::string error;
+  auto sender = vmc::UdpSocket::Connect("127.0.0.1", ports[1], &error);
+  ASSERT_NE(sender, nullptr) << error;
+  ASSERT_TRUE(sender->Send(Serialise(breathe, "/VMC/Ext/Blend/Val")));
+  ASSERT_TRUE(sender->Send(Serialise(joy, "/VMC/Ext/Blend/Val")));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  tick(t++);
+  EXPECT_EQ(f.engine.mutable_morphs(mapped)[0], 0.75f) << "applied before Blend/Apply";
+  SendAndTick(ports[1], Serialise(lo_message_new(), "/VMC/Ext/Blend/Apply"), t, tick,
+              [&] { return f.engine.mutable_morphs(mapped)[0] != 0.75f; });
+  EXPECT_EQ(f.engine.mutable_morphs(mapped)[0], 0.5f);
+  live->Stop();
+}
+
+// posecastd's wiring (LiveInput: the Puppet's takes, then the VMC input, on the engine's hooks)
+// with --take-dir: the VMC input's overrides and morph weights are recorded and the take replays
+// bit for bit with `posecast take replay`.
+TEST(VmcConfig, TakesRecordTheInputAndReplayBitForBit) {
+  const ConfigResult r = Parse(R"(
+[[entities]]
+id = "performer"
+vmc = { in = "127.0.0.1:0" }
+)");
+  ASSERT_TRUE(r.config) << Problems(r);
+  EngineFixture f(*r.config);
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("posecast_vmc_take_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  LiveInputFlags flags;
+  flags.take_dir = dir;
+  flags.config_label = "cfg.toml";
+  std::vector<std::string> problems;
+  std::unique_ptr<LiveInput> live = LiveInput::Start(flags, *r.config, f.engine, f.log, &problems);
+  ASSERT_NE(live, nullptr) << ::testing::PrintToString(problems);
+  ASSERT_NE(live->vmc(), nullptr);
+  ASSERT_NE(live->puppet(), nullptr);
+  ASSERT_EQ(live->puppet()->take_files().size(), 1u);
+  const std::filesystem::path take = live->puppet()->take_files().front();
+  const uint16_t port = live->vmc()->input_ports().at(0);
+  auto tick = [&](int64_t t) { f.engine.RunTick(t, 1); };
+  for (int64_t t = 1; t < 10; ++t) tick(t);  // the take starts with the graph's own ticks
+  // Turns of the head, the left arm and the hips (with a position), and a morph weight.
+  int64_t t = 10;
+  for (int step = 1; step <= 4; ++step) {
+    const float a = glm::radians(15.0f * static_cast<float>(step));
+    const glm::quat q = glm::angleAxis(a, glm::normalize(glm::vec3(0.3f, 1.0f, 0.2f)));
+    lo_bundle b = lo_bundle_new(LO_TT_IMMEDIATE);
+    for (const char* bone : {"Head", "LeftUpperArm", "Hips"}) {
+      lo_message m = lo_message_new();
+      const float y =
+          std::string_view(bone) == "Hips" ? 0.9f + 0.01f * static_cast<float>(step) : 0.0f;
+      lo_message_add(m, "sfffffff", bone, 0.0f, y, 0.0f, q.x, q.y, q.z, q.w);
+      lo_bundle_add_message(b, "/VMC/Ext/Bone/Pos", m);
+    }
+    lo_message blend = lo_message_new();
+    lo_message_add(blend, "sf", "breathe", 0.2f * static_cast<float>(step));
+    lo_bundle_add_message(b, "/VMC/Ext/Blend/Val", blend);
+    lo_bundle_add_message(b, "/VMC/Ext/Blend/Apply", lo_message_new());
+    size_t size = 0;
+    void* bytes = lo_bundle_serialise(b, nullptr, &size);
+    const std::vector<uint8_t> d(static_cast<uint8_t*>(bytes), static_cast<uint8_t*>(bytes) + size);
+    free(bytes);
+    lo_bundle_free_recursive(b);
+    const uint64_t before = live->vmc()->last_applied().count;
+    t = SendAndTick(port, d, t, tick, [&] { return live->vmc()->last_applied().count > before; });
+    EXPECT_GT(live->vmc()->last_applied().count, before) << "step " << step;
+    for (int i = 0; i < 5; ++i) tick(t++);
+  }
+  live->Stop();  // closes the take (flushed)
+  std::ifstream in(take);
+  std::string line;
+  int joints = 0, morphs = 0;
+  while (std::getline(in, line)) {
+    joints += line.find("\"joint\":") != std::string::npos;
+    morphs += line.find("\"morph\":0") != std::string::npos;
+  }
+  EXPECT_EQ(joints, 4 * 3);
+  EXPECT_EQ(morphs, 4);
+  const std::string posecast = (posecast::testing::BinaryDir() / "server" / "posecast").string();
+  std::FILE* p = ::popen((posecast + " take replay " + take.string() + " 2>&1").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buffer[512];
+  size_t n = 0;
+  while ((n = std::fread(buffer, 1, sizeof buffer, p)) > 0) out.append(buffer, n);
+  const int status = ::pclose(p);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
+  EXPECT_NE(out.find(" mismatches 0"), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
+}
+
 // Through the daemon's glue: a datagram on the bound port becomes the head's override on the
 // next tick; a mask without the head leaves it to the graph. The tick's side of it (reading the
 // input, setting overrides, copying the pose for VMC out) never allocates.
@@ -183,7 +361,8 @@ TEST(VmcConfig, TheTickAppliesReceivedBonesToTheInstance) {
   const ConfigResult r = Parse(R"(
 [[entities]]
 id = "all"
-vmc = { in = "127.0.0.1:0", out = "127.0.0.1:)" + std::to_string(avatar_app->local_port()) + R"(" }
+vmc = { in = "127.0.0.1:0", out = "127.0.0.1:)" +
+                               std::to_string(avatar_app->local_port()) + R"(" }
 [[entities]]
 id = "arms"
 vmc = { in = "127.0.0.1:0", mask = ["LeftShoulder/*", "RightShoulder/*"] }

@@ -16,6 +16,20 @@ uint32_t ReadBigEndian32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | uint32_t{p[3]};
 }
 
+// liblo's argv points into the message's data, 4-byte aligned; lo_arg is a union with 8-byte
+// members, so reading a member through it is a misaligned access: copy the bytes instead.
+float Float(const lo_arg* a) {
+  float v;
+  std::memcpy(&v, a, sizeof v);
+  return v;
+}
+int32_t Int(const lo_arg* a) {
+  int32_t v;
+  std::memcpy(&v, a, sizeof v);
+  return v;
+}
+const char* String(const lo_arg* a) { return reinterpret_cast<const char*>(a); }
+
 // Fills `out` from a message's arguments when its address is VMC input and the arguments fit.
 bool ToVmc(std::string_view path, lo_message m, VmcMessage* out) {
   const char* types = lo_message_get_types(m);
@@ -27,16 +41,16 @@ bool ToVmc(std::string_view path, lo_message m, VmcMessage* out) {
     if (argc < 8 || !starts("sfffffff")) return false;
     out->kind =
         path == "/VMC/Ext/Bone/Pos" ? VmcMessage::Kind::kBonePos : VmcMessage::Kind::kRootPos;
-    out->name = &argv[0]->s;
-    out->position = glm::vec3(argv[1]->f, argv[2]->f, argv[3]->f);
-    out->rotation = glm::quat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f);
+    out->name = String(argv[0]);
+    out->position = glm::vec3(Float(argv[1]), Float(argv[2]), Float(argv[3]));
+    out->rotation = glm::quat(Float(argv[7]), Float(argv[4]), Float(argv[5]), Float(argv[6]));
     return true;
   }
   if (path == "/VMC/Ext/Blend/Val") {
     if (argc < 2 || !starts("sf")) return false;
     out->kind = VmcMessage::Kind::kBlendVal;
-    out->name = &argv[0]->s;
-    out->value = argv[1]->f;
+    out->name = String(argv[0]);
+    out->value = Float(argv[1]);
     return true;
   }
   if (path == "/VMC/Ext/Blend/Apply") {
@@ -46,13 +60,13 @@ bool ToVmc(std::string_view path, lo_message m, VmcMessage* out) {
   if (path == "/VMC/Ext/OK") {
     if (argc < 1 || !starts("i")) return false;
     out->kind = VmcMessage::Kind::kOk;
-    out->loaded = argv[0]->i;
+    out->loaded = Int(argv[0]);
     return true;
   }
   if (path == "/VMC/Ext/T") {
     if (argc < 1 || !starts("f")) return false;
     out->kind = VmcMessage::Kind::kTime;
-    out->value = argv[0]->f;
+    out->value = Float(argv[0]);
     return true;
   }
   return false;

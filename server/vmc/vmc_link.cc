@@ -197,13 +197,21 @@ void PerformerSender::Run() {
     if (stop_.load(std::memory_order_acquire)) break;
     const PerformerFrame* frame = slot_.Take();
     if (frame == nullptr) continue;
-    const size_t bytes = performer_->Encode(*frame, [this](std::span<const uint8_t> datagram) {
-      if (socket_->Send(datagram)) {
+    // Encoded first, then sent back to back: a receiver reading the first datagram of a tick
+    // finds the rest already queued far more often than when formatting (liblo) came between
+    // the sends, so it applies the tick whole rather than torn across two of its ticks.
+    size_t count = 0;
+    const size_t bytes = performer_->Encode(*frame, [this, &count](std::span<const uint8_t> d) {
+      if (count == pending_.size()) pending_.emplace_back();
+      pending_[count++].assign(d.begin(), d.end());
+    });
+    for (size_t i = 0; i < count; ++i) {
+      if (socket_->Send(pending_[i])) {
         counters_.datagrams.fetch_add(1, std::memory_order_relaxed);
       } else {
         counters_.send_errors.fetch_add(1, std::memory_order_relaxed);
       }
-    });
+    }
     counters_.frames.fetch_add(1, std::memory_order_relaxed);
     counters_.bytes.fetch_add(bytes, std::memory_order_relaxed);
     if (on_sent_) on_sent_(*frame, bytes);

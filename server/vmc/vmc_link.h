@@ -96,6 +96,8 @@ class PerformerSender {
   std::atomic<uint32_t> wake_{0};
   std::atomic<bool> stop_{false};
   std::function<void(const PerformerFrame&, size_t)> on_sent_;
+  // A tick's datagrams, encoded before any is sent (the buffers keep their capacity).
+  std::vector<std::vector<uint8_t>> pending_;
   SenderCounters counters_;
   std::thread thread_;
 };

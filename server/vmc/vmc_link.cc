@@ -190,13 +190,17 @@ void PerformerSender::Publish() {
 }
 
 void PerformerSender::Run() {
+  // The slot is looked at before each wait: a frame published before this thread first ran
+  // (its wake-up then already counted in `seen`) is sent, not lost.
   uint32_t seen = wake_.load(std::memory_order_acquire);
   while (true) {
-    wake_.wait(seen, std::memory_order_acquire);
-    seen = wake_.load(std::memory_order_acquire);
     if (stop_.load(std::memory_order_acquire)) break;
     const PerformerFrame* frame = slot_.Take();
-    if (frame == nullptr) continue;
+    if (frame == nullptr) {
+      wake_.wait(seen, std::memory_order_acquire);
+      seen = wake_.load(std::memory_order_acquire);
+      continue;
+    }
     // Encoded first, then sent back to back: a receiver reading the first datagram of a tick
     // finds the rest already queued far more often than when formatting (liblo) came between
     // the sends, so it applies the tick whole rather than torn across two of its ticks.

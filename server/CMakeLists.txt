@@ -16,6 +16,11 @@ endforeach()
 target_link_libraries(posecast PRIVATE posecast::cli posecast::anim nlohmann_json::nlohmann_json
                       Threads::Threads)
 
+# The VMC protocol in and out (server/vmc/, liblo).
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/vmc/CMakeLists.txt")
+  add_subdirectory(vmc)
+endif()
+
 # posecastd and its library (server/daemon/).
 if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/daemon/CMakeLists.txt")
   add_subdirectory(daemon)

@@ -2,6 +2,7 @@
 //   posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR] [--config FILE]
 //             [--for DURATION] [--http HOST:PORT]
 //             [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]
+//             [--vmc-in HOST:PORT] [--vmc-out HOST:PORT] [--vmc-entity ID]
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -27,6 +28,7 @@ using namespace posecast::daemon;
 // Everything the command line sets; flags override the config file.
 struct Flags {
   std::optional<std::string> config_path, state_dir, hid_replay, hid_descriptor, take_dir;
+  std::optional<std::string> vmc_in, vmc_out, vmc_entity;  // HOST:PORT checked when parsed
   std::optional<HostPort> listen, metrics, http;
   int64_t for_ns = 0;  // --for: 0 runs until a signal
 };
@@ -34,7 +36,8 @@ struct Flags {
 constexpr const char* kSynopsis =
     "usage: posecastd [--listen HOST:PORT] [--metrics HOST:PORT] [--state-dir DIR]\n"
     "                 [--config FILE] [--for DURATION] [--http HOST:PORT]\n"
-    "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]";
+    "                 [--hid-replay FILE [--hid-descriptor F]] [--take-dir DIR]\n"
+    "                 [--vmc-in HOST:PORT] [--vmc-out HOST:PORT] [--vmc-entity ID]";
 
 constexpr const char* kDescription =
     "Runs the posecast animation daemon: evaluates every entity's graph at a fixed tick and\n"
@@ -98,8 +101,30 @@ void AddFlags(CLI::App& app, Flags* f) {
       ->type_name("F");
   AddText(app, "--take-dir", &f->take_dir,
           "record takes into DIR: entities with record = true (or, when none\n"
-          "says so, every entity with bindings); see `posecast take`")
+          "says so, every entity with bindings or VMC input); see\n"
+          "`posecast take`")
       ->type_name("DIR");
+  // The VMC addresses go on to LiveInputFlags as text; checked here so a typo is a usage error.
+  const auto host_port_text = [](const std::string& text, std::optional<std::string>* out) {
+    HostPort h;
+    if (!ParseHostPort(text, &h)) return false;
+    *out = text;
+    return true;
+  };
+  AddValue<std::optional<std::string>>(
+      app, "--vmc-in", &f->vmc_in, host_port_text, "HOST:PORT",
+      "receive a VMC performer (a tracker app sending OSC) on this UDP\n"
+      "address and drive the --vmc-entity's bones and blend shapes;\n"
+      "loopback senders only unless the config lists sources")
+      ->type_name("HOST:PORT");
+  AddValue<std::optional<std::string>>(
+      app, "--vmc-out", &f->vmc_out, host_port_text, "HOST:PORT",
+      "send the --vmc-entity's pose every tick as VMC (OSC bundles) to an\n"
+      "avatar app (VSeeFace, VMagicMirror, ... usually port 39539)")
+      ->type_name("HOST:PORT");
+  AddText(app, "--vmc-entity", &f->vmc_entity,
+          "the entity of --vmc-in / --vmc-out (default: the only entity)")
+      ->type_name("ID");
 }
 
 int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
@@ -119,14 +144,15 @@ int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
   if (flags.state_dir) config.state_dir = *flags.state_dir;
   const std::optional<HostPort>& http = flags.http;
 #ifndef POSECAST_HAVE_WEB
-  if (http) return cl.Fail(cl.app(), "--http: this posecastd was built without websocketpp");
-#else
-  (void)cl;
+  if (http) return cl.Fail(cl.selected(), "--http: this posecastd was built without websocketpp");
 #endif
   const int64_t for_ns = flags.for_ns;
   const std::optional<std::string>& hid_replay = flags.hid_replay;
   const std::optional<std::string>& hid_descriptor = flags.hid_descriptor;
   const std::optional<std::string>& take_dir = flags.take_dir;
+  if (flags.vmc_entity && !flags.vmc_in && !flags.vmc_out) {
+    return cl.Fail(cl.selected(), "--vmc-entity needs --vmc-in HOST:PORT or --vmc-out HOST:PORT");
+  }
 
   // SIGTERM/SIGINT/SIGHUP are handled by the server's signal_set (installed in Start); a peer
   // that hangs up must not kill the process.
@@ -146,6 +172,9 @@ int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
   if (take_dir) input_flags.take_dir = *take_dir;
   if (config_path)
     input_flags.config_label = std::filesystem::path(*config_path).filename().string();
+  input_flags.vmc.in = flags.vmc_in.value_or("");
+  input_flags.vmc.out = flags.vmc_out.value_or("");
+  input_flags.vmc.entity = flags.vmc_entity.value_or("");
   std::vector<std::string> input_problems;
   std::unique_ptr<LiveInput> live_input =
       LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);

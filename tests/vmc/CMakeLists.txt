@@ -6,7 +6,8 @@ posecast_add_test(vmc_unit_test
   LIBS posecast_vmc posecast_rig_asset posecast_alloc_counter PkgConfig::LIBLO)
 posecast_add_test(vmc_daemon_test
   SOURCES vmc_config_test.cc vmc_daemon_test.cc
-  LIBS posecast_daemon posecast_client posecast_alloc_counter PkgConfig::LIBLO)
+  LIBS posecast_daemon posecast_client posecast_alloc_counter PkgConfig::LIBLO
+       nlohmann_json::nlohmann_json)
 if(TARGET posecast AND TARGET posecastd)
   add_dependencies(vmc_daemon_test posecast posecastd)
 endif()

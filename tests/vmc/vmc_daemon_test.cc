@@ -5,8 +5,8 @@
 //     to the neck (an undriven twin on the same graph keeps looking ahead);
 //   - one daemon's VMC out into another's VMC in reproduces the pose within 1e-3 * H, and the
 //     receiving daemon's take of that input replays bit for bit.
-// Poses are read with the client library's pose query (joint world transforms at a tick);
-// `posecast pose HOST:PORT ENTITY --joints head,neck` (issue 17) is the command-line form.
+// The head turn is read back as a user would, with `posecast pose HOST:PORT ENTITY --tick T
+// --joints head,neck`; the round trip compares whole poses through the client library's query.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -225,12 +226,33 @@ id = "twin"
   const client::EntityState* puppet = c.FindEntityByName("puppet");
   const client::EntityState* twin = c.FindEntityByName("twin");
   ASSERT_TRUE(puppet != nullptr && twin != nullptr);
-  const int head = JointIndex(*puppet, "head"), neck = JointIndex(*puppet, "neck");
-  ASSERT_TRUE(head >= 0 && neck >= 0);
+  const int head = 0, neck = 1;  // in the order --joints asks for them
   const uint32_t tick = RecentTick(c);
+  // `posecast pose`'s world matrices (4x4 column-major) as 3x4.
+  auto pose_of = [&](const std::string& entity, std::vector<std::array<float, 12>>* joints) {
+    std::string json;
+    const std::string command = (testing::BinaryDir() / "server" / "posecast").string() +
+                                " pose 127.0.0.1:" + std::to_string(port) + " " + entity +
+                                " --tick " + std::to_string(tick) + " --joints head,neck";
+    if (Shell(command, &json) != 0) return false;
+    const nlohmann::json j = nlohmann::json::parse(json, nullptr, false);
+    if (j.is_discarded() || j["tick"] != tick || j["joints"].size() != 2 ||
+        j["joints"][0]["name"] != "head" || j["joints"][1]["name"] != "neck") {
+      return false;
+    }
+    for (const auto& joint : j["joints"]) {
+      std::array<float, 12> m{};
+      for (int col = 0; col < 4; ++col) {
+        for (int r = 0; r < 3; ++r)
+          m[static_cast<size_t>(col * 3 + r)] = joint["world"][col * 4 + r];
+      }
+      joints->push_back(m);
+    }
+    return true;
+  };
   std::vector<std::array<float, 12>> p, t;
-  ASSERT_TRUE(c.QueryPose(puppet->id, tick, &p, &error)) << error;
-  ASSERT_TRUE(c.QueryPose(twin->id, tick, &t, &error)) << error;
+  ASSERT_TRUE(pose_of("puppet", &p)) << "posecast pose puppet failed";
+  ASSERT_TRUE(pose_of("twin", &t)) << "posecast pose twin failed";
   // The head's local rotation against its neck, compared with the rig's rest.
   std::string rig_error;
   const auto asset = daemon::LoadRigAsset("default", "default", &rig_error);

@@ -136,6 +136,7 @@ int main(int argc, char** argv) {
   input_flags.hid_descriptor = hid_descriptor.value_or("");
   if (take_dir) input_flags.take_dir = *take_dir;
   if (config_path) input_flags.config_label = std::filesystem::path(*config_path).filename().string();
+  input_flags.reloadable = config_path.has_value();  // SIGHUP re-reads the bindings too
   std::vector<std::string> input_problems;
   std::unique_ptr<LiveInput> live_input =
       LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);
@@ -144,6 +145,8 @@ int main(int argc, char** argv) {
     log.Flush();
     return 1;
   }
+  server.set_on_reload(
+      [&live_input](const DaemonConfig& reloaded) { live_input->Reload(reloaded); });
 #ifdef POSECAST_HAVE_WEB
   // The browser transport bridges each WebSocket to a session on the client listener.
   std::unique_ptr<posecast::web::WebServer> web;

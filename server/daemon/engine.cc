@@ -230,9 +230,11 @@ bool Engine::AddRig(const RigConfig& config, std::string* error) {
 
 bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* problems) {
   std::lock_guard<std::mutex> lock(control_mutex_);
+  const GraphEntry* loaded = nullptr;
   for (const GraphEntry& g : graphs_) {
-    if (g.name == config.name) return true;
+    if (g.name == config.name) loaded = &g;  // the newest definition of the name
   }
+  if (loaded != nullptr && config.path == "default") return true;
   std::shared_ptr<const LoadedRig> rig;
   for (const auto& r : rigs_) {
     if (r->name == config.rig) rig = r;
@@ -242,10 +244,10 @@ bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* probl
     return false;
   }
   graph::LoadResult result;
+  std::string text;
   if (config.path == "default") {
     result = graph::LoadGraph(graph::DefaultGraphToml(), "default", rig->rig);
   } else {
-    std::string text;
     if (std::FILE* f = std::fopen(config.path.c_str(), "rb")) {
       char buffer[65536];
       size_t n = 0;
@@ -257,6 +259,7 @@ bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* probl
       problems->push_back(config.path + ": cannot read the graph file");
       return false;
     }
+    if (loaded != nullptr && loaded->source == text && loaded->rig == config.rig) return true;
     const std::string label = std::filesystem::path(config.path).filename().string();
     result = graph::LoadGraph(text, label, rig->rig);
   }
@@ -270,7 +273,7 @@ bool Engine::AddGraph(const GraphConfig& config, std::vector<std::string>* probl
                         std::to_string(options_.tick_rate_hz) + " Hz");
     return false;
   }
-  graphs_.push_back({config.name, config.rig, std::move(result.graph)});
+  graphs_.push_back({config.name, config.rig, std::move(result.graph), std::move(text)});
   PublishCatalogLocked(catalog()->entities);
   return true;
 }
@@ -481,48 +484,6 @@ bool Engine::DestroyEntity(uint32_t id) {
   return true;
 }
 
-bool Engine::Reconfigure(const DaemonConfig& config) {
-  bool ok = true;
-  for (const RigConfig& r : config.rigs) {
-    std::string error;
-    if (!AddRig(r, &error)) {
-      Log("posecastd: error reload_rig rig=%s problem=\"%s\"", r.name.c_str(), error.c_str());
-      ok = false;
-    }
-  }
-  for (const GraphConfig& g : config.graphs) {
-    std::vector<std::string> problems;
-    if (!AddGraph(g, &problems)) {
-      for (const std::string& p : problems) Log("posecastd: error reload_graph problem=\"%s\"", p.c_str());
-      ok = false;
-    }
-  }
-  std::vector<EntityConfig> wanted = config.entities;
-  if (!config.entities_declared) wanted.push_back(DemoEntity());
-  std::vector<uint32_t> gone;
-  for (const CatalogEntity& e : catalog()->entities) {
-    bool keep = false;
-    for (const EntityConfig& w : wanted) keep = keep || w.id == e.name;
-    if (!keep) gone.push_back(e.id);
-  }
-  for (uint32_t id : gone) {
-    DestroyEntity(id);
-    Log("posecastd: info entity_removed id=%u", id);
-  }
-  for (const EntityConfig& w : wanted) {
-    if (FindEntityByName(w.id) != 0) continue;
-    std::string error;
-    const uint32_t id = CreateEntity(w, 0, &error);
-    if (id == 0) {
-      Log("posecastd: error entity_create problem=\"%s\"", error.c_str());
-      ok = false;
-    } else {
-      Log("posecastd: info entity_created id=%u name=%s graph=%s", id, w.id.c_str(), w.graph.c_str());
-    }
-  }
-  return ok;
-}
-
 void Engine::ReserveOutboxesLocked(const std::vector<CatalogEntity>& entities) {
   size_t bytes = 0;
   for (const CatalogEntity& e : entities) {
@@ -538,7 +499,12 @@ void Engine::ReserveOutboxesLocked(const std::vector<CatalogEntity>& entities) {
 void Engine::PublishCatalogLocked(std::vector<CatalogEntity> entities) {
   auto c = std::make_shared<Catalog>();
   c->rigs = rigs_;
-  c->graphs = graphs_;
+  // The newest definition of each name only (graphs_ keeps older ones for their event names).
+  for (auto g = graphs_.rbegin(); g != graphs_.rend(); ++g) {
+    bool newer = false;
+    for (const GraphEntry& seen : c->graphs) newer = newer || seen.name == g->name;
+    if (!newer) c->graphs.insert(c->graphs.begin(), *g);
+  }
   c->entities = std::move(entities);
   std::lock_guard<std::mutex> lock(catalog_mutex_);
   catalog_ = std::move(c);

@@ -31,6 +31,7 @@ struct GraphEntry {
   std::string name;
   std::string rig;  // rig name
   std::shared_ptr<const graph::GraphDef> def;
+  std::string source;  // the graph file's text ("" for the embedded default graph)
 };
 
 // Read-only view for the I/O thread (validation, lists, assets, pose queries); replaced as a
@@ -153,15 +154,15 @@ class Engine {
   // allocates (loading, building instances, catalogs) happens here; the catalog reflects the
   // change at once, the tick applies it at its next start.
   bool AddRig(const RigConfig& rig, std::string* error);
+  // A graph name already loaded keeps its graph while the file's text is unchanged; changed text
+  // (a reload after an edit) is loaded as the name's newest definition, which every lookup by
+  // name (and the catalog) then uses. Entities keep the definition they were created with.
   bool AddGraph(const GraphConfig& graph, std::vector<std::string>* problems);
   CreateResult Create(const EntityConfig& config, const CreateOptions& options);
   // id 0 picks the next free id. Returns the id, or 0 with *error.
   uint32_t CreateEntity(const EntityConfig& config, uint32_t id, std::string* error);
   bool DestroyEntity(uint32_t id);
   uint32_t FindEntityByName(std::string_view name) const;
-  // Applies a reloaded config: rigs/graphs added, entities whose ids are gone destroyed, new
-  // ones created, live ones kept as they are. Problems are logged; returns false on any.
-  bool Reconfigure(const DaemonConfig& config);
   // Frees entities and subscribers the tick retired (so the tick thread never frees them).
   void CollectRetired();
 

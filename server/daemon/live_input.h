@@ -2,9 +2,19 @@
 // --hid-replay), the Puppet applying bindings and recording takes, and the engine hooks that
 // connect them to the tick. Nothing is started when no entity has bindings and no take is
 // asked for: the daemon then runs exactly as without a controller.
+//
+// Bindings are re-read on every SIGHUP reload (Reload): a new Puppet is resolved against the
+// reloaded entities on the I/O thread and handed to the tick, which switches to it at its next
+// hook call; the previous one is freed on a later reload, once the tick no longer uses it. The
+// hub (and its open devices) is kept while the set of controller selectors stays the same, and
+// replaced when it changes (with --hid-replay the recording then starts over). Bindings that do
+// not resolve are logged (reload_bindings_refused) and the previous ones stay. With takes on, a
+// reload closes the running takes and starts new ones (the graphs may have changed).
 #pragma once
 
+#include <atomic>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -22,6 +32,7 @@ struct LiveInputFlags {
   std::string hid_descriptor;      // --hid-descriptor F (for *.events; default: a sidecar)
   std::filesystem::path take_dir;  // --take-dir DIR
   std::string config_label;        // config file name (for problems)
+  bool reloadable = false;         // a config file is re-read on SIGHUP: hooks stay installed
 };
 
 class LiveInput {
@@ -32,16 +43,39 @@ class LiveInput {
   static std::unique_ptr<LiveInput> Start(const LiveInputFlags& flags, const DaemonConfig& config,
                                           Engine& engine, LogRing& log,
                                           std::vector<std::string>* problems);
-  Puppet* puppet() { return puppet_.get(); }
+  // After a SIGHUP reload applied `config` (I/O thread, while the engine ticks).
+  void Reload(const DaemonConfig& config);
+  // The puppet the tick uses now (null without bindings and takes); tests.
+  Puppet* puppet();
   // Stops the readers and closes the takes (flushed); the engine must no longer tick.
   void Stop();
 
  private:
+  struct Generation {
+    std::shared_ptr<input::InputHub> hub;  // null without bindings
+    std::vector<std::string> selectors;    // the hub's slots, by selector text
+    std::unique_ptr<Puppet> puppet;        // null without bindings and takes
+    bool clock_logged = false;             // tick thread
+  };
   LiveInput() = default;
-  input::PadMappingSet pads_;
-  std::unique_ptr<input::InputHub> hub_;
-  std::unique_ptr<Puppet> puppet_;
+  // Builds the generation for `config`; null with problems. Reuses `reuse`'s hub when it has
+  // the same selectors.
+  std::unique_ptr<Generation> Build(const DaemonConfig& config, const Generation* reuse,
+                                    std::vector<std::string>* problems);
+  void InstallHooks();
+  // Tick thread: the published generation, announced in adopted_ before use (see Reload).
+  Generation* Current();
+  void FreeUnused();
+
+  LiveInputFlags flags_;
   Engine* engine_ = nullptr;
+  LogRing* log_ = nullptr;
+  input::PadMappingSet pads_;
+  bool pads_loaded_ = false;
+  std::vector<std::unique_ptr<Generation>> generations_;  // owned; I/O (or main) thread only
+  std::atomic<Generation*> published_{nullptr};
+  std::atomic<Generation*> adopted_{nullptr};
+  bool hooked_ = false;
 };
 
 // The descriptor sidecar of a *.events recording: FILE with ".events" replaced by ".desc.hex",

@@ -366,7 +366,10 @@ std::unique_ptr<Puppet> Puppet::Create(const DaemonConfig& config, Engine& engin
     if (!ResolveBindings(e.input, *ce->def, probe, options.label, &bound->bindings, problems)) {
       continue;
     }
-    if (!bound->bindings.empty() && hub != nullptr) {
+    if (!bound->bindings.empty() && hub != nullptr && options.slots != nullptr) {
+      const auto it = options.slots->find(e.input.controller);
+      bound->slot = it == options.slots->end() ? -1 : it->second;
+    } else if (!bound->bindings.empty() && hub != nullptr) {
       auto [it, fresh] = slots.try_emplace(e.input.controller, -1);
       if (fresh) {
         input::DeviceSelector selector;

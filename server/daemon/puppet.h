@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -56,6 +57,9 @@ struct PuppetOptions {
   std::string label;               // config file name, for problems
   std::filesystem::path take_dir;  // empty: entities with record = true are not recorded
   bool record_all = false;         // --take-dir without any `record = true`: every bound entity
+  // Hub slots by controller selector text, added by the caller (LiveInput, so a reload can keep
+  // a running hub); null: Create adds one slot per distinct selector to the hub.
+  const std::map<std::string, int>* slots = nullptr;
 };
 
 class Puppet {

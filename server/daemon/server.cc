@@ -7,6 +7,8 @@
 #include <random>
 #include <sstream>
 
+#include "server/daemon/reload.h"
+
 namespace posecast::daemon {
 
 namespace {
@@ -229,8 +231,8 @@ bool Server::Start() {
     StateWriter* writer = state_writer_.get();
     engine_->set_snapshot_ready(config_.state_interval_ns, [writer] { writer->Kick(); });
   }
-  std::vector<EntityConfig> wanted = config_.entities;
-  if (!config_.entities_declared) wanted.push_back(DemoEntity());
+  const std::vector<EntityConfig> wanted = DeclaredEntities(config_);
+  for (const EntityConfig& w : wanted) declared_.push_back(w.id);
   for (const EntityConfig& w : wanted) {
     if (engine_->FindEntityByName(w.id) != 0) continue;
     const uint32_t id = engine_->CreateEntity(w, 0, &error);
@@ -353,9 +355,13 @@ void Server::Reload() {
     }
     return;
   }
-  const bool ok = engine_->Reconfigure(*result.config);
-  log_.Printf("posecastd: info reload status=%s entities=%zu", ok ? "ok" : "partial",
-              engine_->catalog()->entities.size());
+  // A partial reload (some entity could not be created) still changed the entities: the
+  // config's bindings then follow what exists.
+  const std::string label = config_path_->filename().string();
+  if (ApplyReload(*engine_, *result.config, label, &declared_, log_) == ReloadOutcome::kRefused) {
+    return;
+  }
+  if (on_reload_) on_reload_(*result.config);
 }
 
 int Server::Run(int64_t for_ns) {

@@ -5,8 +5,8 @@
 #pragma once
 
 #include <asio.hpp>
-
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -38,7 +38,7 @@ struct ServerCounters {
 
 class Server {
  public:
-  // config_path (optional) is re-read on SIGHUP.
+  // config_path (optional) is re-read on SIGHUP (server/daemon/reload.h says what changes).
   Server(DaemonConfig config, std::optional<std::filesystem::path> config_path, LogRing& log);
   ~Server();
 
@@ -49,6 +49,11 @@ class Server {
   // the state. Returns the process exit status.
   int Run(int64_t for_ns);
   void RequestStop();
+  // Called on the I/O thread after a SIGHUP reload applied `config` (not after a refused one):
+  // what lives outside the server follows the new config (posecastd: controller bindings).
+  void set_on_reload(std::function<void(const DaemonConfig& config)> fn) {
+    on_reload_ = std::move(fn);
+  }
 
   // Used by sessions (I/O thread).
   Engine& engine() { return *engine_; }
@@ -96,6 +101,8 @@ class Server {
   ServerCounters counters_;
   SampleWindow tick_to_wire_;  // tick start -> last byte of its frame handed to the kernel
   std::vector<std::string> tokens_;
+  std::vector<std::string> declared_;  // entity names the running config declares
+  std::function<void(const DaemonConfig&)> on_reload_;
 };
 
 }  // namespace posecast::daemon

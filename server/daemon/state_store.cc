@@ -1,10 +1,14 @@
 #include "server/daemon/state_store.h"
 
-#include <cmath>
-#include <fstream>
-#include <sstream>
+#include <fcntl.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace posecast::daemon {
 
@@ -57,23 +61,38 @@ bool WriteStateFile(const std::filesystem::path& dir, const EngineSnapshot& snap
   }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
+  // Write-then-rename: a crash at any moment leaves the previous state.json or the new one,
+  // never a torn file. The data reaches the disk before the rename (fsync), and the rename
+  // before this returns (fsync of the folder), so a power cut keeps the newest complete state.
   const std::filesystem::path tmp = dir / (std::string(kFileName) + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      *error = tmp.string() + ": cannot write";
-      return false;
-    }
-    out << root.dump(2) << "\n";
-    if (!out.flush()) {
-      *error = tmp.string() + ": write failed";
-      return false;
-    }
+  const std::string text = root.dump(2) + "\n";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    *error = tmp.string() + ": cannot write (" + std::strerror(errno) + ")";
+    return false;
+  }
+  size_t written = 0;
+  while (written < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    written += static_cast<size_t>(n);
+  }
+  const bool complete = written == text.size() && ::fsync(fd) == 0;
+  const int write_errno = errno;
+  ::close(fd);
+  if (!complete) {
+    *error = tmp.string() + ": write failed (" + std::strerror(write_errno) + ")";
+    return false;
   }
   std::filesystem::rename(tmp, dir / kFileName, ec);
   if (ec) {
     *error = (dir / kFileName).string() + ": " + ec.message();
     return false;
+  }
+  if (const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); dir_fd >= 0) {
+    ::fsync(dir_fd);
+    ::close(dir_fd);
   }
   return true;
 }

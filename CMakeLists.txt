@@ -24,7 +24,10 @@ if(POSECAST_SANITIZE)
 endif()
 if(POSECAST_FUZZ)
   # Instrument everything for coverage; the fuzz targets add -fsanitize=fuzzer at link time.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  # Undefined behaviour is fatal (as in the sanitizer build): a report that only printed would
+  # let the fuzzer carry on past it and the run end with status 0.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -1,5 +1,7 @@
 // Fuzz target for the graph loader (anim/graph/graph_loader.h) and expression compiler: any
-// bytes must give problems or a graph, never a crash; a graph that loads must run.
+// bytes must give problems or a graph, never a crash; a graph that loads must run, with finite
+// palettes. Stages (fuzz_reach.h): "expression" (compiled), "loaded", "ran".
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -9,6 +11,7 @@
 #include "anim/graph/graph_instance.h"
 #include "anim/graph/graph_loader.h"
 #include "tests/anim/graph_test_rig.h"
+#include "tests/fuzz/fuzz_reach.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace posecast::graph;
@@ -23,6 +26,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Expression expression;
   std::string error;
   if (size < 4096 && expression.Compile(text, params, &error, &used)) {
+    posecast::fuzzing::Reached("expression");
     std::vector<Value> values(params.size());
     values[0].x = 1.5f;
     EvalContext ctx;
@@ -35,6 +39,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 
   const LoadResult result = LoadGraph(text, "fuzz.graph.toml", rig);
   if (result.graph == nullptr) return 0;
+  posecast::fuzzing::Reached("loaded");
   GraphInstance instance(result.graph);
   const GraphDef& g = *result.graph;
   for (int tick = 0; tick < 40; ++tick) {
@@ -63,6 +68,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     instance.Advance(tick % 11 == 10 ? 13 : 1);
     instance.PoseHash();
+    for (const glm::mat4& m : instance.palette()) {
+      for (int c = 0; c < 4; ++c) {
+        for (int r = 0; r < 4; ++r) {
+          if (!std::isfinite(m[c][r])) __builtin_trap();
+        }
+      }
+    }
   }
+  posecast::fuzzing::Reached("ran");
   return 0;
 }

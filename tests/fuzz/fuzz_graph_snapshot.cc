@@ -1,5 +1,6 @@
 // Fuzz target for GraphInstance::Restore (anim/graph/snapshot.h): any bytes are refused with a
-// message or restore a state that re-encodes to exactly those bytes and can be evaluated.
+// message or restore a state that re-encodes to exactly those bytes and can be evaluated, with
+// finite palettes. Stage (fuzz_reach.h): "restored".
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -10,6 +11,7 @@
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
 #include "anim/graph/graph_rig.h"
+#include "tests/fuzz/fuzz_reach.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace posecast::graph;
@@ -24,12 +26,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   if (instance.Snapshot() != bytes) std::abort();  // the encoding is canonical
+  posecast::fuzzing::Reached("restored");
   instance.Advance(1);
   instance.Advance(7);
   for (const auto& m : instance.palette()) {
     for (int c = 0; c < 4; ++c) {
-      for (int r = 0; r < 3; ++r) {
-        if (std::isnan(m[c][r])) std::abort();
+      for (int r = 0; r < 4; ++r) {
+        if (!std::isfinite(m[c][r])) std::abort();
       }
     }
   }

@@ -1,6 +1,7 @@
 // Fuzzes ParseHidDescriptor and HidReportDecoder construction; decodes reports made of the
 // input's own bytes for every declared input report. Must never crash, hang or read out of
-// bounds; a decode of a report of the declared length must succeed.
+// bounds; a decode of a report of the declared length must succeed. Stages (fuzz_reach.h):
+// "parsed" (a descriptor), "decoder" (a decoder for it), "decoded" (a report decoded).
 #include <cstdint>
 #include <cstdlib>
 #include <span>
@@ -9,6 +10,7 @@
 
 #include "server/input/hid_descriptor.h"
 #include "server/input/hid_report_decoder.h"
+#include "tests/fuzz/fuzz_reach.h"
 
 using namespace posecast::input;
 
@@ -20,8 +22,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (error.empty()) std::abort();  // a failure always says why
     return 0;
   }
+  posecast::fuzzing::Reached("parsed");
   std::unique_ptr<HidReportDecoder> decoder = HidReportDecoder::Create(descriptor, error);
   if (decoder == nullptr) return 0;
+  posecast::fuzzing::Reached("decoder");
   DecodedReport out;
   decoder->Reserve(out);
   for (const HidReportDecoder::Report& report : decoder->reports()) {
@@ -31,6 +35,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (decoder->uses_report_ids() && !buffer.empty()) buffer[0] = report.id;
     const DecodeStatus full = decoder->Decode(buffer, out);
     if (!buffer.empty() && full != DecodeStatus::kOk) std::abort();
+    if (full == DecodeStatus::kOk) posecast::fuzzing::Reached("decoded");
     for (const AxisValue& a : out.axes) {
       if (!(a.value >= -1.0 && a.value <= 1.0)) std::abort();
     }

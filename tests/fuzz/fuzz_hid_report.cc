@@ -2,7 +2,8 @@
 // Switch Pro, Xbox 360, Xbox One GIP). For generic HID, bytes 1-2 are a little-endian
 // descriptor length and the descriptor follows. The rest is split into reports at 0xff 0x00
 // boundaries (so one input can hold a sequence), each decoded, fed to the device's handshake
-// session and applied to a standard pad through the shipped-style mapping.
+// session and applied to a standard pad through the shipped-style mapping. Stages
+// (fuzz_reach.h): "decoder" (one was made), "decoded" (a report decoded and mapped).
 #include <cstdint>
 #include <cstdlib>
 #include <span>
@@ -13,6 +14,7 @@
 #include "server/input/hid_report_decoder.h"
 #include "server/input/pad_mapping.h"
 #include "server/input/protocol_decoders.h"
+#include "tests/fuzz/fuzz_reach.h"
 
 using namespace posecast::input;
 
@@ -66,6 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string error;
   std::unique_ptr<ReportDecoder> decoder = MakeDecoder(device, descriptor, error);
   if (decoder == nullptr) return 0;
+  posecast::fuzzing::Reached("decoder");
   std::unique_ptr<ProtocolSession> session = MakeSession(device);
   std::vector<Packet> packets;
   if (session) session->Start(packets);
@@ -84,6 +87,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     if (decoder->Decode(report, out) == DecodeStatus::kOk) {
       mapper.Apply(out, state);
+      posecast::fuzzing::Reached("decoded");
       for (size_t b = 1; b < out.buttons.size(); ++b) {
         if (out.buttons[b - 1] >= out.buttons[b]) std::abort();  // ascending, unique
       }

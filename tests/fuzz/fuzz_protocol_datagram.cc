@@ -1,7 +1,9 @@
 // Fuzzes the UDP datagram header and every datagram payload parser; frame datagrams go on to
 // the block decoders with the fixed rig of fuzz_protocol_fixture.h. Each input is read twice:
 // as it came (almost every mutation fails the checksum, which must be refused) and with its
-// checksum made right, so the mutations also reach the payload decoders behind it.
+// checksum made right, so the mutations also reach the payload decoders behind it. Stages
+// (fuzz_reach.h): "datagram" (accepted as it came, checksum included), "bind", "bind_ack",
+// "frame_ack" (a payload of that type decoded), and the frame stages of fuzz_protocol_fixture.h.
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -21,18 +23,19 @@ void ReadAll(std::span<const uint8_t> datagram, fuzzing::Receiver& receiver) {
   switch (header.type) {
     case DatagramType::kBind: {
       DatagramBind bind;
-      ReadBind(payload, bind);
+      if (ReadBind(payload, bind) == WireError::kNone) ::posecast::fuzzing::Reached("bind");
       break;
     }
     case DatagramType::kBindAck: {
       DatagramBindAck ack;
-      ReadBindAck(payload, ack);
+      if (ReadBindAck(payload, ack) == WireError::kNone) ::posecast::fuzzing::Reached("bind_ack");
       break;
     }
     case DatagramType::kFrameAck: {
       DatagramFrameAck ack;
-      if (ReadFrameAck(payload, ack) == WireError::kNone && ack.acks.size() > kMaxDatagramAcks) {
-        __builtin_trap();
+      if (ReadFrameAck(payload, ack) == WireError::kNone) {
+        if (ack.acks.size() > kMaxDatagramAcks) __builtin_trap();
+        ::posecast::fuzzing::Reached("frame_ack");
       }
       break;
     }
@@ -47,6 +50,12 @@ void ReadAll(std::span<const uint8_t> datagram, fuzzing::Receiver& receiver) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static fuzzing::Receiver receiver;
   const std::span<const uint8_t> input(data, size);
+  {
+    DatagramHeader header;
+    std::span<const uint8_t> payload;
+    if (ReadDatagram(input, header, payload) == WireError::kNone)
+      ::posecast::fuzzing::Reached("datagram");
+  }
   ReadAll(input, receiver);
   if (size < kDatagramHeaderBytes || size > kMaxDatagramBytes) return 0;
   static std::array<uint8_t, kMaxDatagramBytes> fixed;

@@ -1,15 +1,20 @@
 // Shared by the protocol fuzz targets and their seed generator: a fixed rig (the synthetic
 // test rig) and the baseline poses a receiver holds (ticks 1000..1003), so fuzzed compact blocks
 // can reach every decoding path.
-// (ReconstructPalette may report non-finite matrices for extreme in-range integers: not an
-// error of the decoder, so the fuzzers do not trap on it.)
+// What a receiver would show must be finite: a raw block that decodes, and a compact block that
+// decodes and whose palette ReconstructPalette accepts (it refuses, by returning false, the
+// non-finite matrices extreme in-range integers from a hostile sender can produce). Stages
+// (fuzz_reach.h): "frame" (the frame body parsed), "raw_block", "compact_block", "palette".
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <span>
 #include <vector>
 
 #include "protocol/frame.h"
 #include "protocol/palette_codec.h"
+#include "tests/fuzz/fuzz_reach.h"
 #include "tests/protocol/synthetic_rig.h"
 
 namespace posecast::protocol::fuzzing {
@@ -44,10 +49,24 @@ struct Receiver {
     }
   }
 
+  static bool Finite(std::span<const float> values) {
+    for (float v : values) {
+      if (!std::isfinite(v)) return false;
+    }
+    return true;
+  }
+  static bool Finite(std::span<const glm::mat4> matrices) {
+    for (const glm::mat4& m : matrices) {
+      if (!Finite(std::span<const float>(&m[0][0], 16))) return false;
+    }
+    return true;
+  }
+
   // Decodes every block of a frame body; returns how many decoded.
   int DecodeFrame(std::span<const uint8_t> body) {
     FrameView view;
     if (ReadFrame(body, view) != WireError::kNone) return 0;
+    ::posecast::fuzzing::Reached("frame");
     ByteReader r(view.blocks);
     int decoded = 0;
     for (int i = 0; i < view.block_count; ++i) {
@@ -55,15 +74,35 @@ struct Receiver {
       if (!ReadBlockHeader(r, h)) return decoded;  // ReadFrame checked them: cannot happen
       if (h.encoding == Encoding::kRaw) {
         glm::mat4 model;
-        decoded += DecodeRawBlock(rig.codec, h, palette, model, morphs) == WireError::kNone;
+        if (DecodeRawBlock(rig.codec, h, palette, model, morphs) == WireError::kNone) {
+          if (!Finite(palette) || !Finite(std::span<const glm::mat4>(&model, 1)) ||
+              !Finite(morphs)) {
+            __builtin_trap();
+          }
+          ::posecast::fuzzing::Reached("raw_block");
+          ++decoded;
+        }
         continue;
       }
       Baselines base;
       if (h.baseline_count >= 1) base.a = history.Find(view.tick - h.age_a);
       if (h.baseline_count >= 2) base.b = history.Find(view.tick - h.age_a - h.gap_b);
-      if (DecodeCompactBlock(rig.codec, h, view.tick, base, staging) == WireError::kNone) {
-        ++decoded;
-        ReconstructPalette(rig.codec, staging, palette, scratch);
+      if (DecodeCompactBlock(rig.codec, h, view.tick, base, staging) != WireError::kNone) {
+        // A refused block may have been written in part: the receiver discards it.
+        staging = QuantizedPose();
+        staging.Resize(rig.codec);
+        continue;
+      }
+      ++decoded;
+      ::posecast::fuzzing::Reached("compact_block");
+      if (ReconstructPalette(rig.codec, staging, palette, scratch)) {
+        if (!Finite(palette) || !Finite(staging.morph_weights) || !Finite(staging.model)) {
+          __builtin_trap();
+        }
+        ::posecast::fuzzing::Reached("palette");
+      } else {
+        // Refused: the receiver drops the pose, so nothing of it stays in what it shows.
+        std::fill(palette.begin(), palette.end(), glm::mat4(1.0f));
       }
     }
     return decoded;

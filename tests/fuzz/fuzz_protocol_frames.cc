@@ -1,5 +1,6 @@
 // Fuzzes the frame-body parser and the raw and compact block decoders against a fixed rig with
-// four held baselines (fuzz_protocol_fixture.h). Decoded palettes must be finite.
+// four held baselines (fuzz_protocol_fixture.h). Decoded palettes must be finite. Stages: those
+// of fuzz_protocol_fixture.h ("frame", "raw_block", "compact_block", "palette").
 #include <cstddef>
 #include <cstdint>
 

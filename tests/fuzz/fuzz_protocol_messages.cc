@@ -1,6 +1,8 @@
 // Fuzzes the TCP stream parser and every message decoder: the input is a byte stream split into
 // framed messages; each is decoded as its type, and a message that decodes must re-encode to
 // exactly the same bytes (the encoding is canonical). Palette frames go to the block decoders.
+// Stages (fuzz_reach.h): "message" (a complete framed message), "decoded" (one decoded as its
+// type and re-encoded identically), and the frame stages of fuzz_protocol_fixture.h.
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -21,6 +23,7 @@ void Check(const MessageView& view, std::span<const uint8_t> framed) {
       std::memcmp(again.data(), framed.data(), again.size()) != 0) {
     __builtin_trap();
   }
+  ::posecast::fuzzing::Reached("decoded");
 }
 
 void DecodeOne(const MessageView& view, std::span<const uint8_t> framed,
@@ -103,6 +106,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         ParseStatus::kComplete) {
       return 0;
     }
+    ::posecast::fuzzing::Reached("message");
     DecodeOne(view, rest.first(consumed), receiver);
     rest = rest.subspan(consumed);
   }

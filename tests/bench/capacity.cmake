@@ -11,5 +11,5 @@ if(POSECAST_BUILD_TESTS AND TARGET posecastd)
            COMMAND bash "${CMAKE_CURRENT_LIST_DIR}/capacity.sh" --smoke
                    --posecastd "$<TARGET_FILE:posecastd>" --loadgen "$<TARGET_FILE:capacity_loadgen>"
                    --shared "${POSECAST_SHARED_DIR}")
-  set_tests_properties(capacity_smoke PROPERTIES TIMEOUT 120)
+  set_tests_properties(capacity_smoke PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()

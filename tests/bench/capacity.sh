@@ -78,9 +78,11 @@ done
 fox="$shared/assets/Fox.glb"
 graph="$repo/tests/graphs/fox.graph.toml"
 if [ ! -f "$fox" ]; then
-  if [ "${CI:-}" = "true" ]; then echo "capacity.sh: $fox missing" >&2; exit 1; fi
+  # Under CI (any non-empty CI) missing shared data fails; elsewhere the run is skipped, with
+  # the exit status ctest reports as skipped (SKIP_RETURN_CODE 77), never as passed.
+  if [ -n "${CI:-}" ]; then echo "capacity.sh: $fox missing" >&2; exit 1; fi
   echo "capacity.sh: skipped: $fox missing (set POSECAST_SHARED_DIR)"
-  exit 0
+  exit 77
 fi
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/posecast-capacity.XXXXXX")"

@@ -1,6 +1,6 @@
 # Browser client test: node + playwright-core (tests/package.json) driving Debian's chromium
 # against a test posecastd with --http. Skips (exit 77) when chromium, node, playwright-core or
-# websocketpp are missing, unless CI=true, where that is a failure.
+# websocketpp are missing, unless CI is set (any non-empty value), where that is a failure.
 find_program(POSECAST_NODE node)
 set(POSECAST_WEB_MISSING "")
 if(NOT POSECAST_NODE)
@@ -14,7 +14,7 @@ posecast_defaults(web_palette_probe)
 target_link_libraries(web_palette_probe PRIVATE posecast::client nlohmann_json::nlohmann_json)
 if(POSECAST_WEB_MISSING)
   add_test(NAME web_viewer COMMAND sh -c
-           "echo 'web_viewer: ${POSECAST_WEB_MISSING}'; [ \"$CI\" = true ] && exit 1; exit 77")
+           "echo 'web_viewer: ${POSECAST_WEB_MISSING}'; [ -n \"$CI\" ] && exit 1; exit 77")
 else()
   add_test(NAME web_viewer
            COMMAND "${POSECAST_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/web_test.mjs"

@@ -9,7 +9,7 @@
 // fires its trigger, without a token it sends nothing; malformed WebSocket input closes that
 // connection only.
 // usage: node web_test.mjs POSECASTD WEB_PALETTE_PROBE [SCREENSHOT.png]
-// Exit 0 pass, 1 fail, 77 skipped (chromium/node modules missing and CI is not "true").
+// Exit 0 pass, 1 fail, 77 skipped (chromium/node modules missing and CI is unset or empty).
 import { spawn } from 'node:child_process';
 import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
@@ -22,7 +22,7 @@ import { comparePalettes, frameBound, perturb, rigGeometry } from './palette_com
 const here = path.dirname(fileURLToPath(import.meta.url));
 const [posecastd, probe, screenshotPath] = process.argv.slice(2);
 const chromiumPath = '/usr/bin/chromium';
-const ci = process.env.CI === 'true';
+const ci = Boolean(process.env.CI);  // any non-empty CI
 
 function skipOrFail(why) {
   console.error(`web_test: ${why}`);

@@ -34,7 +34,7 @@ function(posecast_add_test name)
 endfunction()
 
 if(POSECAST_BUILD_TESTS AND NOT POSECAST_FUZZ)
-  foreach(sub anim protocol server input client view web netsim)
+  foreach(sub anim protocol server input client view web netsim soak)
     if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt")
       add_subdirectory(${sub})
     endif()

@@ -84,7 +84,7 @@ TEST(DefaultRigExport, ExportDefaultRejectsBadArguments) {
 }
 
 // The Khronos glTF validator (npm gltf-validator, pinned in tests/package.json) reports zero
-// errors. Needs node and `npm ci --prefix tests`; skipped without them unless CI=true.
+// errors. Needs node and `npm ci --prefix tests`; skipped without them unless CI is set.
 TEST(DefaultRigExport, KhronosValidatorReportsNoErrors) {
   const fs::path script = SourceDir() / "tests" / "validate_gltf.mjs";
   const fs::path package = SourceDir() / "tests" / "node_modules" / "gltf-validator";
@@ -93,7 +93,7 @@ TEST(DefaultRigExport, KhronosValidatorReportsNoErrors) {
   if (!have_node || !fs::is_directory(package)) {
     const std::string why = !have_node ? "node is not installed"
                                        : "gltf-validator missing (npm ci --prefix tests)";
-    if (RunningInCi()) FAIL() << why << " under CI=true";
+    if (RunningInCi()) FAIL() << why << " under CI";
     GTEST_SKIP() << why;
   }
   const fs::path out = ScratchDir() / "validate.glb";

@@ -2,11 +2,8 @@
 # runtime jobs. The export test also runs the `posecast` tool and the Khronos validator (node).
 if(TARGET posecast_default_rig AND TARGET posecast_anim_import)
   foreach(part math mesh clips export)
-    posecast_add_test(default_rig_${part}_test
-      SOURCES ${CMAKE_CURRENT_LIST_DIR}/default_rig_${part}_test.cc
-      LIBS posecast_default_rig posecast_anim_import posecast::anim nlohmann_json::nlohmann_json)
+    list(APPEND POSECAST_ANIM_TEST_SOURCES ${CMAKE_CURRENT_LIST_DIR}/default_rig_${part}_test.cc)
   endforeach()
-  if(TARGET posecast)
-    add_dependencies(default_rig_export_test posecast)
-  endif()
+  list(APPEND POSECAST_ANIM_TEST_LIBS posecast_default_rig posecast_anim_import
+       nlohmann_json::nlohmann_json)
 endif()

@@ -472,6 +472,87 @@ deadzone = 0.0
   std::filesystem::remove_all(dir);
 }
 
+// On ticks, not wall time: a report the hub has read before tick N is applied on tick N, so the
+// bound entity leaves its unbound twin exactly there (the live path end to end, with the wall
+// clock's slack, is in live_test.cc).
+TEST(Bindings, AReportReadBeforeATickChangesThePoseOnThatTick) {
+  POSECAST_REQUIRE_SHARED("hid");
+  ManualClock clock{1'000'000'000};
+  EngineOptions options;
+  options.workers = 0;
+  Engine engine(clock, options, nullptr);
+  std::string error;
+  std::vector<std::string> problems;
+  ASSERT_TRUE(engine.AddRig({"default", "default"}, &error)) << error;
+  ASSERT_TRUE(engine.AddGraph({"default", "default", "default"}, &problems));
+  const ConfigResult parsed = ParseConfig(R"(
+[[entities]]
+id = "demo"
+[[entities.bindings]]
+axis = "leftx"
+param = "speed"
+range = [-8.0, 8.0]
+deadzone = 0.0
+[[entities]]
+id = "twin"
+)",
+                                          "tick.toml", ".");
+  ASSERT_TRUE(parsed.config) << Joined(parsed.problems);
+  const uint32_t demo = engine.CreateEntity(parsed.config->entities[0], 0, &error);
+  const uint32_t twin = engine.CreateEntity(parsed.config->entities[1], 0, &error);
+  ASSERT_TRUE(demo != 0 && twin != 0) << error;
+  std::vector<uint8_t> descriptor;
+  ASSERT_TRUE(input::LoadDescriptorFile(
+      (testing::SharedDir() / "hid" / "xbox_series_bt_0b13.desc.hex").string(), descriptor, error))
+      << error;
+  auto fake = std::make_unique<input::FakeDeviceSource>();
+  input::FakeDeviceSource* device = fake.get();
+  input::DeviceInfo info;
+  info.path = "fake:pad";
+  info.vendor_id = 0x045e;
+  info.product_id = 0x0b13;
+  device->Plug(info, descriptor);
+  std::vector<std::unique_ptr<input::DeviceSource>> sources;
+  sources.push_back(std::move(fake));
+  input::PadMappingSet pads;
+  ASSERT_TRUE(input::LoadPadMappings(input::DefaultPadsFile(), pads, error)) << error;
+  input::HubOptions hub_options;
+  hub_options.mappings = &pads;
+  hub_options.log = [](std::string_view) {};
+  input::InputHub hub(std::move(sources), hub_options);
+  std::unique_ptr<Puppet> puppet = Puppet::Create(*parsed.config, engine, &hub, {}, &problems);
+  ASSERT_NE(puppet, nullptr) << Joined(problems);
+  Puppet* pp = puppet.get();
+  engine.set_input_hook([pp](int64_t tick, int advance) { pp->OnInput(tick, advance); });
+  hub.Start();
+  // Waits on the hub's reader thread (not a timing assertion): the bound is only a hang guard.
+  const auto wait_until = [](auto done) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!done() && std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return done();
+  };
+  ASSERT_TRUE(wait_until([&] { return device->IsOpen(info.path); }));
+  auto same = [&] {
+    const std::span<const glm::mat4> a = engine.palette(demo), b = engine.palette(twin);
+    return std::equal(a.begin(), a.end(), b.begin(), b.end());
+  };
+  for (int t = 0; t < 10; ++t) {
+    engine.RunTick(t, 1);
+    ASSERT_TRUE(same()) << "tick " << t << ": the stick at rest must not move the entity";
+  }
+  // Left stick fully right, read by the hub between tick 9 and tick 10.
+  ASSERT_TRUE(device->Send(info.path, {0x01, 0xff, 0xff, 0x5f, 0x80, 0xeb, 0x7f, 0x85, 0x80, 0x00,
+                                       0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00}));
+  input::PadSnapshot pad;
+  ASSERT_TRUE(wait_until([&] { return hub.Latest(0, pad) && pad.reports == 1; }));
+  engine.RunTick(10, 1);
+  EXPECT_FALSE(same()) << "the report read before tick 10 did not change tick 10's pose";
+  hub.Stop();
+  engine.set_input_hook(nullptr);
+}
+
 // The replay source delivers the recording's reports at their recorded offsets.
 TEST(ReplaySource, PacesReportsByTheirTimestamps) {
   POSECAST_REQUIRE_SHARED("hid");
@@ -495,10 +576,15 @@ TEST(ReplaySource, PacesReportsByTheirTimestamps) {
   ASSERT_NE(connection, nullptr) << error;
   EXPECT_EQ(connection->descriptor(), track.descriptor);
   std::vector<uint8_t> buffer(256);
+  // Pacing is wall-clock behaviour (the source sleeps until each report is due): never early is
+  // exact, "not much later" is a bound for a loaded, shared machine.
+  const int64_t kLoadedMachineLatenessNs = int64_t{testing::GenerousMs(250)} * 1'000'000;
   for (size_t i = 0; i < 3; ++i) {  // reports at 0, 0.11 and 2.97 s
     int n = 0;
-    while ((n = connection->Read(buffer, 50)) == 0) {
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while ((n = connection->Read(buffer, 50)) == 0 && std::chrono::steady_clock::now() < give_up) {
     }
+    ASSERT_GT(n, 0) << "report " << i << " never came";
     const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                             std::chrono::steady_clock::now().time_since_epoch())
                             .count();
@@ -507,7 +593,7 @@ TEST(ReplaySource, PacesReportsByTheirTimestamps) {
         std::equal(track.messages[i].bytes.begin(), track.messages[i].bytes.end(), buffer.begin()));
     const int64_t due = t0 + static_cast<int64_t>(*track.messages[i].time * 1e9);
     EXPECT_GE(now, due) << i;               // never early
-    EXPECT_LT(now - due, 50'000'000) << i;  // and not much later (a loaded machine)
+    EXPECT_LT(now - due, kLoadedMachineLatenessNs) << i;
   }
 }
 

@@ -17,9 +17,9 @@
 #include <thread>
 
 #include "client/lib/client.h"
-#include "server/daemon_process.h"
 #include "server/input/device_source.h"
 #include "server/input/replay_track.h"
+#include "support/process.h"
 #include "test_support.h"
 
 namespace posecast {
@@ -160,17 +160,19 @@ TEST(LiveInput, ReplayedButtonChangesThePoseOnTheTickAfterTheReport) {
       static_cast<long long>(same_before));
   ASSERT_GE(changed, 0) << "the binding never changed the pose\n" << d.Log();
   EXPECT_GT(same_before, 60);  // unbound twin and bound entity agree until the press
-  // The tick after the report's time; one tick of slack either way for a loaded machine (a
-  // tick that starts late reads the report one tick early, a reader thread that wakes late
-  // one tick late).
-  EXPECT_LE(changed, expected + 1);
-  if (changed < expected - 1) {
+  // The tick after the report's time. The exact tick is asserted on simulated time (bindings_test:
+  // AReportReadBeforeATickChangesThePoseOnThatTick); here the wall clock decides when the replay
+  // reader and the tick thread run (a tick that starts late reads the report early, a reader that
+  // wakes late makes it late), so the bound allows a few ticks either way on a loaded machine.
+  const int64_t kLoadedMachineSlackTicks = testing::kSanitized ? 12 : 4;
+  EXPECT_LE(changed, expected + kLoadedMachineSlackTicks);
+  if (changed < expected - kLoadedMachineSlackTicks) {
     // Earlier only when the tick thread was preempted between its start and its input read:
     // it then read the report at a later wall time and the loop skipped the ticks it lost.
     // Allow exactly as many ticks as the daemon says it skipped.
     EXPECT_EQ(d.Wait(), 0);
     const int64_t skipped = Field(d.WaitFor("tick statistics: "), "skipped");
-    EXPECT_GE(changed + skipped, expected - 1) << d.Log();
+    EXPECT_GE(changed + skipped, expected - kLoadedMachineSlackTicks) << d.Log();
   }
 }
 
@@ -228,7 +230,7 @@ TEST(LiveInput, TakeSurvivesKillReplaysBitForBitAndExportsAValidClip) {
   if (!have_node || !fs::is_directory(package)) {
     const std::string why =
         !have_node ? "node is not installed" : "gltf-validator missing (npm ci --prefix tests)";
-    if (testing::RunningInCi()) FAIL() << why << " under CI=true";
+    if (testing::RunningInCi()) FAIL() << why << " under CI";
     GTEST_SKIP() << why;
   }
   std::string report;
@@ -282,10 +284,10 @@ TEST(LiveInput, UsbTraceAndEventsRecordingsReplay) {
 }
 
 TEST(LiveInput, NoBindingsMeansNoInputAndTheHelpNamesTheFlags) {
-  std::string out;
-  ASSERT_EQ(Shell((testing::BinaryDir() / "server" / "posecastd").string() + " --help", &out), 0);
-  for (const char* flag : {"--hid-replay FILE", "--hid-descriptor F", "--take-dir DIR"}) {
-    EXPECT_NE(out.find(flag), std::string::npos) << flag;
+  const testing::ProgramResult help = testing::RunProgram(testing::PosecastdBinary(), {"--help"});
+  ASSERT_EQ(help.status, 0) << help.err;
+  for (const char* flag : {"--hid-replay", "--hid-descriptor", "--take-dir"}) {
+    EXPECT_NE(help.out.find(flag), std::string::npos) << flag;
   }
   DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "1s"});
   EXPECT_EQ(d.Wait(), 0) << d.Log();

@@ -5,13 +5,12 @@
 
 #include <chrono>
 #include <cstdio>
-#include <thread>
-
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "client/lib/client.h"
 #include "netsim/proxy.h"
-#include "server/daemon_process.h"
+#include "support/process.h"
 
 namespace posecast {
 namespace {
@@ -46,9 +45,13 @@ TEST(UdpLoopback, StreamsThroughALossyProxyAndRecoversAfterAnOutage) {
   client::Client c(options);
   ASSERT_TRUE(c.Connect(&error)) << error << "\n" << d.Log();
   ASSERT_EQ(c.transport(), protocol::Transport::kUdp);
-  PollFor(c, 2.0);
+  // About 108 frames in 2 s at 60 Hz with 10% loss on a quiet machine; the rate itself is
+  // asserted on simulated time (udp_sim_test.cc). Here: the stream flows, within a bound that
+  // allows for a loaded, shared machine.
+  const auto flowing_by = Clock::now() + std::chrono::milliseconds(testing::GenerousMs(10000));
+  while (c.frames_decoded() <= 60 && Clock::now() < flowing_by) c.Poll(20);
   const uint64_t decoded = c.frames_decoded();
-  EXPECT_GT(decoded, 60u);  // ~108 at 60 Hz with 10% loss; loose for a loaded machine
+  EXPECT_GT(decoded, 60u);
   EXPECT_EQ(c.decode_failures(), 0u) << c.last_error();
   EXPECT_GT(proxy.down_stats().lost, 0u);
 
@@ -60,13 +63,16 @@ TEST(UdpLoopback, StreamsThroughALossyProxyAndRecoversAfterAnOutage) {
   PollFor(c, 0.1);
   const auto back = Clock::now();
   uint32_t newest_before = c.entities().front()->frames.newest_tick();
+  // The exact bound (one round trip plus two ticks) is asserted on simulated time; this one
+  // allows for a loaded machine.
+  const double kLoadedMachineRecoveryMs = testing::GenerousMs(1000);
   while (c.entities().front()->frames.newest_tick() == newest_before &&
-         Clock::now() - back < std::chrono::seconds(2)) {
+         Clock::now() - back < std::chrono::milliseconds(2 * testing::GenerousMs(1000))) {
     c.Poll(5);
   }
   const double recovery_ms = std::chrono::duration<double, std::milli>(Clock::now() - back).count();
   std::printf("[udp loopback] first frame %.1f ms after the outage (link RTT 40 ms)\n", recovery_ms);
-  EXPECT_LT(recovery_ms, 500.0);
+  EXPECT_LT(recovery_ms, kLoadedMachineRecoveryMs);
   PollFor(c, 0.5);
   EXPECT_EQ(c.decode_failures(), 0u) << c.last_error();
   EXPECT_EQ(c.udp_stats().rejected, 0u);
@@ -76,27 +82,26 @@ TEST(UdpLoopback, WatchDefaultsToUdpAndKeepsItsJsonShape) {
   testing::DaemonProcess d({"--listen", "127.0.0.1:0", "--for", "10s"});
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
-  const std::string cmd = (testing::BinaryDir() / "server" / "posecast").string() + " watch 127.0.0.1:" +
-                          std::to_string(port) + " --seconds 2 --json";
-  for (const char* extra : {"", " --transport tcp"}) {
-    FILE* pipe = ::popen((cmd + extra).c_str(), "r");
-    ASSERT_NE(pipe, nullptr);
-    std::string out;
-    char buffer[4096];
-    size_t n;
-    while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
-    ASSERT_EQ(::pclose(pipe), 0) << out;
+  for (const char* transport : {"", "tcp"}) {
+    std::vector<std::string> args = {"watch", "127.0.0.1:" + std::to_string(port), "--seconds", "2",
+                                     "--json"};
+    if (*transport) args.insert(args.end(), {"--transport", transport});
+    const testing::ProgramResult r = testing::RunProgram(testing::PosecastBinary(), args);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string& out = r.out;
     const nlohmann::json j = nlohmann::json::parse(out);
-    EXPECT_EQ(j["transport"], *extra ? "tcp" : "udp") << out;
+    EXPECT_EQ(j["transport"], *transport ? "tcp" : "udp") << out;
     ASSERT_EQ(j["entities"].size(), 1u) << out;
     const auto& e = j["entities"][0];
-    EXPECT_GT(e["frames"].get<int>(), 60);
+    // About 120 in 2 s on a quiet machine; the rate is not what this test is about.
+    constexpr int kLoadedMachineMinFrames = 10;
+    EXPECT_GT(e["frames"].get<int>(), kLoadedMachineMinFrames);
     EXPECT_GT(e["bytes_per_joint_per_tick"].get<double>(), 0.0);
     for (const char* key : {"id", "rig", "joints", "frames", "frames_per_s", "gaps",
                             "bytes_per_joint_per_tick", "latency_ms"}) {
       EXPECT_TRUE(e.contains(key)) << key;
     }
-    std::printf("[watch%s] %s\n", extra, out.c_str());
+    std::printf("[watch %s] %s\n", *transport ? transport : "udp", out.c_str());
   }
 }
 

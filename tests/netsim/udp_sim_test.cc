@@ -160,6 +160,10 @@ class Sim {
         const uint64_t failures = client_->decode_failures();
         const bool accepted = client_->HandleDatagram(d);
         (accepted ? result_.accepted : result_.refused) += 1;
+        if (accepted && d.size() >= 4 &&
+            d[3] == static_cast<uint8_t>(protocol::DatagramType::kFrame)) {
+          last_accepted_frame_.assign(d.begin(), d.end());
+        }
         result_.corrupted_accepted += corrupted && accepted ? 1 : 0;
         // Every clean datagram decodes; a damaged one is refused whole, so none fails either.
         if (client_->decode_failures() != failures) {
@@ -203,6 +207,8 @@ class Sim {
   }
 
   client::Client& client() { return *client_; }
+  // The newest frame datagram the client accepted, byte for byte (checksum and all).
+  const std::vector<uint8_t>& last_accepted_frame() const { return last_accepted_frame_; }
   const daemon::UdpCounters& udp_counters() const { return core_.counters(); }
 
  private:
@@ -227,6 +233,7 @@ class Sim {
   }
 
   Scenario scenario_;
+  std::vector<uint8_t> last_accepted_frame_;
   netsim::Link up_, down_;
   daemon::ManualClock engine_clock_;
   daemon::Engine engine_;
@@ -333,17 +340,36 @@ TEST(UdpSim, SpoofedBindSourcesNeverGetMoreBytesThanTheySentAndReplaysChangeNoth
   EXPECT_GT(r.victim_sent, 0u);
   EXPECT_LE(r.victim_received, r.victim_sent);
   EXPECT_GT(r.frames_decoded, 100u);  // the real client kept its stream
-  // Replays into the client: an earlier frame datagram again changes nothing.
+  // Replays into the client: a frame datagram it already accepted, byte for byte (so it passes
+  // the checksum and every other check but the sequence window), is refused as a replay and
+  // changes nothing.
   client::Client& c = sim.client();
   const client::EntityState* e = c.entities().front().get();
   const uint32_t newest = e->frames.newest_tick();
   const uint64_t decoded = c.frames_decoded();
+  const std::vector<uint8_t> replay = sim.last_accepted_frame();
+  ASSERT_FALSE(replay.empty());
+  protocol::DatagramHeader header;
+  std::span<const uint8_t> payload;
+  ASSERT_EQ(protocol::ReadDatagram(replay, header, payload), protocol::WireError::kNone)
+      << "the replayed datagram must pass the checksum, or the test shows nothing";
+  ASSERT_EQ(header.type, protocol::DatagramType::kFrame);
+  const client::Client::UdpStats before = c.udp_stats();
+  EXPECT_FALSE(c.HandleDatagram(replay));
+  EXPECT_EQ(c.udp_stats().replayed, before.replayed + 1);
+  EXPECT_EQ(c.udp_stats().damaged, before.damaged);
+  EXPECT_EQ(c.frames_decoded(), decoded);
+  EXPECT_EQ(e->frames.newest_tick(), newest);
+  // A forged frame datagram with junk instead of a checksum is refused as damaged, not as a
+  // replay, and changes nothing either.
   std::vector<uint8_t> forged(40, 0);
   forged[0] = 'P';
   forged[1] = 'C';
-  forged[2] = 1;
-  forged[3] = 3;  // a frame datagram with an old sequence number and junk body
+  forged[2] = protocol::kDatagramVersion;
+  forged[3] = static_cast<uint8_t>(protocol::DatagramType::kFrame);
   EXPECT_FALSE(c.HandleDatagram(forged));
+  EXPECT_EQ(c.udp_stats().replayed, before.replayed + 1);
+  EXPECT_EQ(c.udp_stats().damaged, before.damaged + 1);
   EXPECT_EQ(c.frames_decoded(), decoded);
   EXPECT_EQ(e->frames.newest_tick(), newest);
 }

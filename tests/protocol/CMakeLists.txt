@@ -1,11 +1,11 @@
-# protocol/ tests: messages and framing, the palette codecs on synthetic rigs, and (when the
-# importer and default character exist) on real assets.
-posecast_add_test(protocol_messages_test SOURCES messages_test.cc LIBS posecast_protocol)
-posecast_add_test(protocol_reject_test SOURCES reject_test.cc LIBS posecast_protocol)
-posecast_add_test(protocol_codec_test SOURCES codec_test.cc LIBS posecast_protocol)
-posecast_add_test(protocol_allocation_test SOURCES allocation_test.cc LIBS posecast_protocol
-                  posecast_alloc_counter)
+# protocol/ tests, one executable: messages and framing, rejection of bad bytes, the palette
+# codecs on synthetic rigs, allocation-free encoding, and (when the importer and the default
+# character exist, protocol_assets.cmake) the codecs on real assets.
+set(POSECAST_PROTOCOL_TEST_SOURCES messages_test.cc reject_test.cc codec_test.cc allocation_test.cc)
+set(POSECAST_PROTOCOL_TEST_LIBS posecast_protocol)
 file(GLOB POSECAST_PROTOCOL_TEST_LISTS CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cmake")
 foreach(list ${POSECAST_PROTOCOL_TEST_LISTS})
   include(${list})
 endforeach()
+posecast_add_test(protocol_test SOURCES ${POSECAST_PROTOCOL_TEST_SOURCES}
+                  LIBS ${POSECAST_PROTOCOL_TEST_LIBS} posecast_alloc_counter)

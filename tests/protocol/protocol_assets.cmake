@@ -1,7 +1,6 @@
 # Codec tests on the shared glTF assets and the default character (need the importer, the
 # runtime jobs and the default rig).
 if(TARGET posecast_anim_import AND TARGET posecast_default_rig)
-  posecast_add_test(protocol_asset_codec_test
-    SOURCES ${CMAKE_CURRENT_LIST_DIR}/asset_codec_test.cc
-    LIBS posecast_protocol posecast_anim_import posecast_default_rig posecast::anim)
+  list(APPEND POSECAST_PROTOCOL_TEST_SOURCES ${CMAKE_CURRENT_LIST_DIR}/asset_codec_test.cc)
+  list(APPEND POSECAST_PROTOCOL_TEST_LIBS posecast_anim_import posecast_default_rig posecast::anim)
 endif()

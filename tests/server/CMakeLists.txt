@@ -1,9 +1,10 @@
-# Daemon tests: unit tests on simulated time (ManualClock, asserted in ticks) and loopback
-# integration tests that start the real posecastd binary on 127.0.0.1 with an ephemeral port.
-posecast_add_test(daemon_unit_test SOURCES tick_scheduler_test.cc outbox_test.cc config_test.cc
-                  engine_test.cc state_store_test.cc log_test.cc LIBS posecast_daemon posecast_client
-                  posecast_alloc_counter)
-posecast_add_test(daemon_integration_test SOURCES integration_test.cc
-                  LIBS posecast_daemon posecast_client)
-add_dependencies(daemon_integration_test posecastd posecast)
-posecast_add_test(block_cache_test SOURCES block_cache_test.cc LIBS posecast_daemon)
+# Daemon tests, one executable: unit tests on simulated time (ManualClock, asserted in ticks) and
+# tests of the real posecastd and posecast programs on 127.0.0.1 with ephemeral ports: streaming
+# and control, hostile peers, limits, SIGHUP reloads, the state directory and crash recovery, and
+# the command-line tools that talk to a daemon.
+posecast_add_test(server_test
+  SOURCES tick_scheduler_test.cc outbox_test.cc config_test.cc engine_test.cc state_store_test.cc
+          log_test.cc block_cache_test.cc reload_plan_test.cc integration_test.cc reload_test.cc
+          state_dir_test.cc limits_test.cc cli_test.cc
+  LIBS posecast_daemon posecast_client posecast_alloc_counter nlohmann_json::nlohmann_json)
+add_dependencies(server_test posecastd posecast)

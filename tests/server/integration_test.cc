@@ -2,9 +2,8 @@
 // raw palettes equal the daemon's own record, compact ones stay within the error bound, control
 // is token-gated and takes effect on the next ticks, hostile peers are dropped while others keep
 // streaming, and a restart with --state-dir restores entities while clients reconnect.
-#include <gtest/gtest.h>
-
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 
@@ -19,15 +18,22 @@
 #include <thread>
 
 #include "client/lib/client.h"
-#include "daemon_process.h"
 #include "protocol/asset_rig.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
+#include "support/process.h"
+#include "support/raw_peer.h"
 
 namespace posecast {
 namespace {
 
+using testing::ClosedByPeer;
 using testing::DaemonProcess;
+using testing::HttpGet;
+using testing::MetricValue;
+using testing::RawConnect;
+using testing::RawPeer;
+using testing::SendAll;
 
 std::filesystem::path TempDir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() /
@@ -60,68 +66,6 @@ bool PollUntil(std::vector<client::Client*> clients, int timeout_ms, Done done) 
     for (client::Client* c : clients) c->Poll(5);
   }
   return true;
-}
-
-// Value of an unlabelled metric in Prometheus text (-1 when absent).
-double MetricValue(const std::string& text, const std::string& name) {
-  const size_t at = text.find("\n" + name + " ");
-  if (at == std::string::npos) return -1;
-  return std::stod(text.substr(at + name.size() + 2));
-}
-
-// Raw TCP peer for hostile tests.
-int RawConnect(uint16_t port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(port);
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-void SendAll(int fd, const std::vector<uint8_t>& bytes) {
-  size_t sent = 0;
-  while (sent < bytes.size()) {
-    const ssize_t n = ::send(fd, bytes.data() + sent, bytes.size() - sent, MSG_NOSIGNAL);
-    if (n <= 0) return;
-    sent += static_cast<size_t>(n);
-  }
-}
-// True when the daemon closed the connection within timeout_ms (reads and discards data).
-bool ClosedByPeer(int fd, int timeout_ms) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  char buffer[4096];
-  timeval tv{0, 50'000};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
-  while (std::chrono::steady_clock::now() < end) {
-    const ssize_t n = ::recv(fd, buffer, sizeof(buffer), 0);
-    if (n == 0) return true;
-    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) return true;
-  }
-  return false;
-}
-
-std::string HttpGet(uint16_t port, const std::string& path) {
-  const int fd = RawConnect(port);
-  if (fd < 0) return {};
-  const std::string request = "GET " + path + " HTTP/1.0\r\n\r\n";
-  SendAll(fd, std::vector<uint8_t>(request.begin(), request.end()));
-  std::string out;
-  char buffer[4096];
-  ssize_t n;
-  while ((n = ::recv(fd, buffer, sizeof(buffer), 0)) > 0) out.append(buffer, static_cast<size_t>(n));
-  ::close(fd);
-  return out;
-}
-
-TEST(DaemonIntegration, HelpListsEveryFlag) {
-  DaemonProcess d({"--help"});
-  EXPECT_EQ(d.Wait(), 0);
-  // --help prints to stdout (not captured); a successful exit with the flags is what is checked
-  // by the tool's own usage text in posecastd_main.cc.
 }
 
 TEST(DaemonIntegration, RawEqualsDaemonPoseAndCompactStaysWithinBound) {
@@ -344,7 +288,10 @@ TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
   EXPECT_GT(MetricValue(text, "posecast_tick_to_wire_seconds_count"), 20.0) << text;
   const double wire_p99 = MetricValue(text, "posecast_tick_to_wire_seconds{quantile=\"0.99\"}");
   EXPECT_GT(wire_p99, 0.0);
-  EXPECT_LT(wire_p99, 5.0);
+  // About 0.5 ms on a quiet machine (README); the bound allows for a loaded, shared one (and
+  // more under the sanitizers) while still failing a frame that waits ticks for its socket.
+  constexpr double kLoadedMachineTickToWireSeconds = testing::GenerousMs(250) / 1000.0;
+  EXPECT_LT(wire_p99, kLoadedMachineTickToWireSeconds) << text;
   for (const char* reason : {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
     EXPECT_NE(text.find(std::string("posecast_disconnects_total{reason=\"") + reason + "\"}"),
               std::string::npos)
@@ -425,151 +372,6 @@ TEST(DaemonIntegration, ForPrintsTickStatisticsAndExitsZero) {
 namespace posecast {
 namespace {
 
-// A minimal protocol peer over a raw socket (the client library has no entity-control calls):
-// Hello, requests answered by request_id, and a record of every frame and event it receives.
-class RawPeer {
- public:
-  RawPeer(uint16_t port, protocol::Role role, const std::string& token) : fd_(RawConnect(port)) {
-    protocol::Hello hello;
-    hello.role = role;
-    hello.token = token;
-    hello.client_name = "raw_peer";
-    Send(hello);
-    ok_ = WaitFor(protocol::MessageType::kHelloAnswer, 5000);
-  }
-  ~RawPeer() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  bool ok() const { return ok_; }
-  template <class M>
-  void Send(const M& m) {
-    SendAll(fd_, protocol::EncodeMessage(m));
-  }
-  // Sends a request and returns the answer's type ("" on timeout); *error_text gets an Error's
-  // code name and text.
-  template <class M>
-  protocol::MessageType Request(M m, std::string* error_text, uint32_t* created = nullptr) {
-    m.request_id = ++next_request_;
-    Send(m);
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-    while (std::chrono::steady_clock::now() < end) {
-      protocol::MessageView view;
-      if (!Next(&view, 100)) continue;
-      if (view.type == protocol::MessageType::kOk) {
-        protocol::Ok ok;
-        if (protocol::DecodeMessage(view, ok) == protocol::WireError::kNone && ok.request_id == m.request_id) return view.type;
-      } else if (view.type == protocol::MessageType::kError) {
-        protocol::Error e;
-        if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone && e.request_id == m.request_id) {
-          *error_text = std::string(protocol::ToString(e.code)) + ": " + e.text;
-          return view.type;
-        }
-      } else if (view.type == protocol::MessageType::kEntityCreated) {
-        protocol::EntityCreated c;
-        if (protocol::DecodeMessage(view, c) == protocol::WireError::kNone && c.request_id == m.request_id) {
-          if (created != nullptr) *created = c.entity_id;
-          return view.type;
-        }
-      } else if (view.type == protocol::MessageType::kEntityList || view.type == protocol::MessageType::kPoseAnswer) {
-        last_answer_.assign(view.payload.begin(), view.payload.end());
-        last_answer_type_ = view.type;
-        return view.type;
-      }
-    }
-    return protocol::MessageType::kHello;  // timeout marker
-  }
-  // Reads for `ms`, recording frames (entity ids per tick) and events.
-  void Pump(int ms) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-    while (std::chrono::steady_clock::now() < end) {
-      protocol::MessageView view;
-      Next(&view, 20);
-    }
-  }
-  bool WaitFor(protocol::MessageType type, int ms) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-    while (std::chrono::steady_clock::now() < end) {
-      protocol::MessageView view;
-      if (Next(&view, 50) && view.type == type) return true;
-    }
-    return false;
-  }
-  std::map<uint32_t, std::vector<uint32_t>> frame_entities;  // tick -> entity ids in its frame
-  std::vector<protocol::Event> events;
-  std::vector<uint8_t> last_answer_;
-  protocol::MessageType last_answer_type_ = protocol::MessageType::kHello;
-
- private:
-  // One message (recorded if it is a frame or events); false when none arrived in time.
-  bool Next(protocol::MessageView* view, int timeout_ms) {
-    while (true) {
-      size_t consumed = 0;
-      protocol::WireError error = protocol::WireError::kNone;
-      const auto status = protocol::ParseStreamMessage(std::span<const uint8_t>(buffer_).subspan(0, used_),
-                                                       protocol::kMaxMessageBytes, *view, consumed, error);
-      if (status == protocol::ParseStatus::kMalformed) return false;
-      if (status == protocol::ParseStatus::kComplete) {
-        current_.assign(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
-        std::memmove(buffer_.data(), buffer_.data() + consumed, used_ - consumed);
-        used_ -= consumed;
-        protocol::ReadMessage(current_, *view);
-        Record(*view);
-        return true;
-      }
-      if (buffer_.size() - used_ < 65536) buffer_.resize(buffer_.size() * 2);
-      timeval tv{0, timeout_ms * 1000};
-      ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
-      const ssize_t n = ::recv(fd_, buffer_.data() + used_, buffer_.size() - used_, 0);
-      if (n <= 0) return false;
-      used_ += static_cast<size_t>(n);
-    }
-  }
-  void Record(const protocol::MessageView& view) {
-    if (view.type == protocol::MessageType::kPaletteFrame) {
-      protocol::FrameView frame;
-      if (protocol::ReadFrame(view.payload, frame) != protocol::WireError::kNone) return;
-      protocol::ByteReader reader(frame.blocks);
-      std::vector<uint32_t>& ids = frame_entities[frame.tick];
-      for (int b = 0; b < frame.block_count; ++b) {
-        protocol::BlockHeader h;
-        if (!protocol::ReadBlockHeader(reader, h)) break;
-        ids.push_back(h.entity_id);
-      }
-    } else if (view.type == protocol::MessageType::kEvents) {
-      protocol::Events e;
-      if (protocol::DecodeMessage(view, e) == protocol::WireError::kNone) {
-        events.insert(events.end(), e.events.begin(), e.events.end());
-      }
-    }
-  }
-  int fd_ = -1;
-  bool ok_ = false;
-  uint32_t next_request_ = 0;
-  std::vector<uint8_t> buffer_ = std::vector<uint8_t>(1 << 18);
-  size_t used_ = 0;
-  std::vector<uint8_t> current_;
-};
-
-bool FramesHold(const RawPeer& peer, uint32_t from_tick, uint32_t id) {
-  for (const auto& [tick, ids] : peer.frame_entities) {
-    if (tick < from_tick) continue;
-    if (std::find(ids.begin(), ids.end(), id) != ids.end()) return true;
-  }
-  return false;
-}
-
-std::vector<std::array<float, 12>> QueryPose(RawPeer& peer, uint32_t entity, uint32_t tick) {
-  protocol::PoseQuery q;
-  q.entity_id = entity;
-  q.tick = tick;
-  std::string error;
-  if (peer.Request(q, &error) != protocol::MessageType::kPoseAnswer) return {};
-  protocol::PoseAnswer a;
-  protocol::MessageView view{protocol::MessageType::kPoseAnswer, peer.last_answer_};
-  if (protocol::DecodeMessage(view, a) != protocol::WireError::kNone) return {};
-  return a.joint_world;
-}
-
 TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   const auto dir = TempDir("entities");
   {
@@ -626,7 +428,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
     EXPECT_EQ(l.entities.size(), 5u);
   }
   viewer.Pump(500);
-  EXPECT_TRUE(FramesHold(viewer, 0, extra)) << "the every-entity subscription never got the new entity";
+  EXPECT_TRUE(viewer.FramesHold(0, extra))
+      << "the every-entity subscription never got the new entity";
 
   // Viewers are refused every control message; the session stays usable.
   EXPECT_EQ(viewer.Request(create, &error), protocol::MessageType::kError);
@@ -654,8 +457,8 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   viewer.Pump(200);
   const uint32_t after_destroy = viewer.frame_entities.empty() ? 0 : viewer.frame_entities.rbegin()->first + 1;
   viewer.Pump(400);
-  EXPECT_FALSE(FramesHold(viewer, after_destroy, extra));
-  EXPECT_TRUE(FramesHold(viewer, after_destroy, fifth));
+  EXPECT_FALSE(viewer.FramesHold(after_destroy, extra));
+  EXPECT_TRUE(viewer.FramesHold(after_destroy, fifth));
   EXPECT_EQ(controller.Request(destroy, &error), protocol::MessageType::kError);
   EXPECT_NE(error.find("unknown_entity"), std::string::npos) << error;
 
@@ -663,7 +466,7 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   const uint32_t a = 1, b = 2;
   ASSERT_FALSE(viewer.frame_entities.empty());
   uint32_t tick = viewer.frame_entities.rbegin()->first;
-  EXPECT_EQ(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+  EXPECT_EQ(controller.Pose(a, tick), controller.Pose(b, tick));
   over.joint = "no_such_joint";
   EXPECT_EQ(controller.Request(over, &error), protocol::MessageType::kError);
   EXPECT_NE(error.find("unknown_joint"), std::string::npos) << error;
@@ -671,7 +474,7 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   ASSERT_EQ(controller.Request(over, &error), protocol::MessageType::kOk) << error;
   viewer.Pump(300);
   tick = viewer.frame_entities.rbegin()->first;
-  const auto pa = QueryPose(controller, a, tick), pb = QueryPose(controller, b, tick);
+  const auto pa = controller.Pose(a, tick), pb = controller.Pose(b, tick);
   ASSERT_FALSE(pa.empty());
   EXPECT_NE(pa, pb);
   // Clearing the override: a follows b again.
@@ -679,7 +482,7 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   ASSERT_EQ(controller.Request(over, &error), protocol::MessageType::kOk) << error;
   viewer.Pump(300);
   tick = viewer.frame_entities.rbegin()->first;
-  EXPECT_EQ(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+  EXPECT_EQ(controller.Pose(a, tick), controller.Pose(b, tick));
 
   // IK: the look target (world space) turns b's head away from a's; unknown chains are refused.
   ik.chain = "nope";
@@ -693,7 +496,7 @@ TEST(DaemonIntegration, EntityCreateDestroyOverridesIkTargetsAndEvents) {
   ASSERT_EQ(controller.Request(ik, &error), protocol::MessageType::kOk) << error;
   viewer.Pump(300);
   tick = viewer.frame_entities.rbegin()->first;
-  EXPECT_NE(QueryPose(controller, a, tick), QueryPose(controller, b, tick));
+  EXPECT_NE(controller.Pose(a, tick), controller.Pose(b, tick));
 
   // Events: the walker's footsteps reach the subscribed viewer as Events messages.
   viewer.Pump(1500);

@@ -1,8 +1,11 @@
 // posecast-view as a program against a real posecastd subprocess: headless frames and their
 // JSON, the uniform background without --hud, nothing-arrived exit, a daemon that vanishes,
 // and a window smoke test under Xvfb.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -11,11 +14,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "support/process.h"
 #include "test_support.h"
 
 namespace {
@@ -24,36 +29,44 @@ namespace fs = std::filesystem;
 using posecast::testing::BinaryDir;
 
 fs::path ViewExe() { return BinaryDir() / "client/posecast-view"; }
-fs::path DaemonExe() { return BinaryDir() / "server/posecastd"; }
 
-// A port unlikely to collide between concurrently running tests.
-int PickPort(int salt) { return 20000 + (static_cast<int>(getpid()) * 7 + salt * 131) % 20000; }
-
+// A posecastd on 127.0.0.1 with a port the kernel picked (read from its log); ended with
+// SIGTERM, its output checked for sanitizer reports (tests/support/process.h).
 class Daemon {
  public:
-  explicit Daemon(int port) : port_(port) {
-    pid_ = fork();
-    if (pid_ == 0) {
-      const std::string listen = "127.0.0.1:" + std::to_string(port);
-      std::freopen("/dev/null", "w", stderr);
-      execl(DaemonExe().c_str(), "posecastd", "--listen", listen.c_str(), "--for", "60s", nullptr);
-      _exit(127);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  Daemon()
+      : process_(std::make_unique<posecast::testing::DaemonProcess>(
+            std::vector<std::string>{"--listen", "127.0.0.1:0", "--for", "60s"})) {
+    port_ = process_->Port();
+    EXPECT_NE(port_, 0) << process_->Log();
   }
-  ~Daemon() { Stop(); }
-  void Stop() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-      pid_ = -1;
-    }
-  }
+  void Stop() { process_.reset(); }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
 
  private:
-  int port_;
-  pid_t pid_ = -1;
+  std::unique_ptr<posecast::testing::DaemonProcess> process_;
+  uint16_t port_ = 0;
+};
+
+// A port nothing listens on: bound (so no one else gets it while the test runs) but never
+// listening, so a connection to it is refused.
+class ClosedPort {
+ public:
+  ClosedPort() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+    socklen_t len = sizeof addr;
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+  }
+  ~ClosedPort() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_;
+  int port_ = 0;
 };
 
 struct RunResult {
@@ -132,7 +145,7 @@ fs::path FreshDir(const std::string& name) {
 }
 
 TEST(ViewProgram, HeadlessWritesConsecutiveTicksWithJson) {
-  Daemon daemon(PickPort(1));
+  Daemon daemon;
   const fs::path out = FreshDir("headless");
   const RunResult r = Shell(ViewExe().string() + " --connect " + daemon.address() + " --headless --frames 4 --out " +
                       out.string() + " --size 320x240 --cache " + (out / "cache").string());
@@ -166,7 +179,7 @@ TEST(ViewProgram, HeadlessWritesConsecutiveTicksWithJson) {
 }
 
 TEST(ViewProgram, HudDrawsTextLine) {
-  Daemon daemon(PickPort(2));
+  Daemon daemon;
   const fs::path out = FreshDir("hud");
   const RunResult r = Shell(ViewExe().string() + " --connect " + daemon.address() +
                       " --headless --frames 1 --hud --out " + out.string() + " --cache " + (out / "cache").string());
@@ -179,8 +192,10 @@ TEST(ViewProgram, HudDrawsTextLine) {
 
 TEST(ViewProgram, ExitsOneWhenNothingArrives) {
   const fs::path out = FreshDir("nothing");
-  const RunResult r = Shell(ViewExe().string() + " --connect 127.0.0.1:" + std::to_string(PickPort(3)) +
-                      " --headless --frames 2 --timeout 1 --out " + out.string());
+  const ClosedPort closed;
+  const RunResult r =
+      Shell(ViewExe().string() + " --connect 127.0.0.1:" + std::to_string(closed.port()) +
+            " --headless --frames 2 --timeout 1 --out " + out.string());
   EXPECT_EQ(r.status, 1) << r.output;
   EXPECT_NE(r.output.find("nothing to render"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out / "frame_0000.png"));
@@ -188,7 +203,7 @@ TEST(ViewProgram, ExitsOneWhenNothingArrives) {
 }
 
 TEST(ViewProgram, DaemonThatVanishesKeepsLastPoseAndExitsCleanly) {
-  auto daemon = std::make_unique<Daemon>(PickPort(4));
+  auto daemon = std::make_unique<Daemon>();
   const fs::path out = FreshDir("vanish");
   const std::string command = ViewExe().string() + " --connect " + daemon->address() +
                               " --headless --frames 90 --size 160x120 --out " + out.string() +
@@ -213,10 +228,10 @@ TEST(ViewProgram, DaemonThatVanishesKeepsLastPoseAndExitsCleanly) {
 
 TEST(ViewProgram, WindowSmokeUnderXvfb) {
   if (Shell("command -v xvfb-run").status != 0) {
-    if (posecast::testing::RunningInCi()) FAIL() << "xvfb-run missing under CI=true";
+    if (posecast::testing::RunningInCi()) FAIL() << "xvfb-run missing under CI";
     GTEST_SKIP() << "xvfb-run not installed (Debian xvfb + xauth)";
   }
-  Daemon daemon(PickPort(5));
+  Daemon daemon;
   const RunResult r = Shell("xvfb-run -a " + ViewExe().string() + " --connect " + daemon.address() +
                       " --frames 20 --hud --size 320x240 --cache " + FreshDir("window").string());
   EXPECT_EQ(r.status, 0) << r.output;

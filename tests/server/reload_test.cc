@@ -124,8 +124,9 @@ TEST(DaemonReload, SighupAddsRemovesAndReplacesEntitiesWhileLiveOnesKeepIdsAndSt
   // A fresh entity at speed 2 walks off from idle (state events), the kept ones continue where
   // they were (no transition); swap is fresh on g2 and stays idle, unlike its twin.
   EXPECT_GT(Transitions(viewer, added), 0) << viewer.events.size() << " events";
-  EXPECT_EQ(Transitions(viewer, keep), 0) << "a kept entity's state machine restarted";
-  EXPECT_EQ(Transitions(viewer, twin), 0);
+  // (From the reload on: the viewer may have seen the first ticks' walk-off.)
+  EXPECT_EQ(Transitions(viewer, keep, reload1), 0) << "a kept entity's state machine restarted";
+  EXPECT_EQ(Transitions(viewer, twin, reload1), 0);
   const uint32_t t1 = viewer.newest_tick() - 2;
   EXPECT_EQ(controller.Pose(keep, t1), controller.Pose(twin, t1));
   EXPECT_NE(controller.Pose(keep, t1), controller.Pose(swap, t1)) << "g2 did not take effect";
@@ -139,7 +140,7 @@ TEST(DaemonReload, SighupAddsRemovesAndReplacesEntitiesWhileLiveOnesKeepIdsAndSt
   EXPECT_TRUE(d.HasLine("removed=0 replaced=1 created=0")) << d.Log();
   viewer.Pump(800);
   EXPECT_GT(Transitions(viewer, swap, reload2), 0) << "the edited graph did not take effect";
-  EXPECT_EQ(Transitions(viewer, keep), 0);
+  EXPECT_EQ(Transitions(viewer, keep, reload1), 0);
   EXPECT_EQ(Ids(controller), after);
 
   // Broken configs are refused with their problem; the running config keeps streaming.
@@ -159,7 +160,7 @@ TEST(DaemonReload, SighupAddsRemovesAndReplacesEntitiesWhileLiveOnesKeepIdsAndSt
   EXPECT_EQ(Ids(controller), after) << "a refused reload changed the entities";
   EXPECT_GT(viewer.newest_tick(), refused + 10) << "the stream stopped after a refused reload";
   EXPECT_TRUE(viewer.FramesHold(refused, twin));
-  EXPECT_EQ(Transitions(viewer, keep), 0);
+  EXPECT_EQ(Transitions(viewer, keep, reload1), 0);
   EXPECT_EQ(d.Stop(), 0) << d.Log();
 }
 

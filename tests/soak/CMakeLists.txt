@@ -24,10 +24,17 @@ target_link_libraries(soak_load PRIVATE posecast_soak_ws posecast_client posecas
 
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
+  # Under the sanitizers a state write takes several times longer: the state-lost check allows
+  # more than the interval for it, and the kill comes later so that something is old enough.
+  set(sanitized "")
+  if(POSECAST_SANITIZE)
+    set(sanitized --slack 5 --kill-every 11 --seconds 15)
+  endif()
   add_test(NAME soak_smoke
            COMMAND "${Python3_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/soak.py" --smoke
                    --posecastd "$<TARGET_FILE:posecastd>" --load "$<TARGET_FILE:soak_load>"
-                   --shared "${POSECAST_SHARED_DIR}" --out "${CMAKE_CURRENT_BINARY_DIR}/soak_smoke.json")
+                   --shared "${POSECAST_SHARED_DIR}" ${sanitized}
+                   --out "${CMAKE_CURRENT_BINARY_DIR}/soak_smoke.json")
   # 77: the shared Fox asset is missing outside CI (skipped, not passed).
   set_tests_properties(soak_smoke PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 endif()

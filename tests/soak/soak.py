@@ -213,6 +213,8 @@ def main():
     p.add_argument("--sighup-every", type=float, default=30)
     p.add_argument("--kill-every", type=float, default=300)
     p.add_argument("--state-interval", type=float, default=1.0)
+    p.add_argument("--slack", type=float, default=2.0,
+                   help="seconds beyond the state interval a write may take (more under ASan)")
     p.add_argument("--sample-every", type=float, default=5.0)
     p.add_argument("--warmup", type=float, default=60, help="seconds of each life left out of the slopes")
     p.add_argument("--start-timeout", type=float, default=60)
@@ -220,9 +222,13 @@ def main():
     p.add_argument("--out")
     p.add_argument("--smoke", action="store_true")
     args = p.parse_args()
+    explicit = {a.split("=")[0] for a in sys.argv[1:] if a.startswith("--")}
     if args.smoke:
-        args.seconds, args.entities, args.viewers = 10, 100, 12
-        args.sighup_every, args.kill_every, args.sample_every, args.warmup = 2.5, 6, 0.5, 1
+        smoke = {"seconds": 10, "entities": 100, "viewers": 12, "sighup_every": 2.5,
+                 "kill_every": 6, "sample_every": 0.5, "warmup": 1}
+        for key, value in smoke.items():
+            if "--" + key.replace("_", "-") not in explicit:
+                setattr(args, key, value)
     args.posecastd = args.posecastd or os.path.join(args.build, "server", "posecastd")
     args.load = args.load or os.path.join(args.build, "tests", "soak", "soak_load")
     fox = os.path.abspath(os.path.join(args.shared, "assets", "Fox.glb"))
@@ -243,7 +249,7 @@ def main():
     extra = False
     write_atomically(config, config_text(args, fox, graph, extra))
     config_names = [f"fox{i:05d}" for i in range(args.entities)]
-    slack_ns = int((args.state_interval + 2.0) * 1e9)  # the interval plus a write under load
+    slack_ns = int((args.state_interval + args.slack) * 1e9)  # the interval plus a write
     report = {"command": " ".join(sys.argv), "cores": os.cpu_count(), "loadavg_start": loadavg(),
               "seconds": args.seconds, "entities": args.entities, "viewers": args.viewers,
               "sighup_every_s": args.sighup_every, "kill_every_s": args.kill_every,
@@ -428,7 +434,10 @@ def main():
         "reloads": f"{reloads_ok}/{reloads_sent}", "restarts_survived": f"{restarts_ok}/{restarts}",
         "state_lost": sum(k["state_lost_count"] for k in report["kills"]),
         "kills_during_a_write": sum(1 for k in report["kills"] if k["write_in_progress"]),
+        "ledger_names_checked": sum(k["ledger_names_checked"] for k in report["kills"]),
         "failures": failures}
+    if report["kills"] and report["summary"]["ledger_names_checked"] == 0:
+        failures.append("no ledger entry was old enough at any kill: the state check saw nothing")
     if args.out:
         with open(args.out, "w") as f:
             json.dump(report, f, indent=1)

@@ -65,6 +65,7 @@ ReloadPlan PlanReload(std::span<const LiveEntity> live, std::span<const std::str
 
 ReloadOutcome ApplyReload(Engine& engine, const DaemonConfig& next, std::string_view label,
                           std::vector<std::string>* declared, LogRing& log) {
+  engine.CollectRetired();  // what earlier ticks retired is freed here, not on the tick thread
   std::vector<std::string> problems;
   for (const RigConfig& r : next.rigs) {
     std::string error;

@@ -13,14 +13,6 @@ namespace posecast::daemon {
 
 namespace {
 
-std::string RandomToken() {
-  std::random_device device;
-  static const char* kDigits = "0123456789abcdef";
-  std::string token;
-  for (int i = 0; i < 32; ++i) token.push_back(kDigits[device() & 15u]);
-  return token;
-}
-
 // A tiny HTTP/1.0 responder for GET /metrics: reads the request head (bounded), answers once,
 // closes. Anything else gets 404; a peer that never finishes its request is dropped after 2 s.
 class MetricsConnection : public std::enable_shared_from_this<MetricsConnection> {
@@ -117,16 +109,6 @@ Server::~Server() {
   if (wake_fd_ >= 0 && !wake_.is_open()) ::close(wake_fd_);
 }
 
-bool Server::IsControllerToken(const std::string& token) const {
-  for (const std::string& t : tokens_) {
-    if (t.size() != token.size()) continue;
-    unsigned char diff = 0;  // constant time for equal lengths
-    for (size_t i = 0; i < t.size(); ++i) diff |= static_cast<unsigned char>(t[i] ^ token[i]);
-    if (diff == 0) return true;
-  }
-  return false;
-}
-
 bool Server::Start() {
   EngineOptions options;
   options.tick_rate_hz = config_.tick_rate_hz;
@@ -151,10 +133,6 @@ bool Server::Start() {
   udp_ = std::make_unique<UdpTransport>(io_);
   udp_->set_clock([this] { return clock_.NowNs(); });
   udp_->core().on_slot_sent = [this](const Outbox::Slot& slot) { RecordTickToWire(slot); };
-  udp_->core().forward_tcp = [this](uint64_t id, std::span<const uint8_t> message) {
-    const auto it = sessions_.find(id);
-    if (it != sessions_.end()) it->second->SendMessageBytes(message);
-  };
   if (udp_->Open(endpoint.address(), listen_port_, &error)) {
     log_.Printf("posecastd: info udp_socket port=%u (frames for transport=udp subscriptions)", udp_->port());
   } else {
@@ -171,9 +149,13 @@ bool Server::Start() {
     m.port = metrics_acceptor_->local_endpoint().port();
     log_.Printf("posecastd: metrics on http://%s/metrics", m.ToString().c_str());
   }
-  tokens_ = config_.controller_tokens;
-  if (tokens_.empty()) tokens_.push_back(RandomToken());
-  log_.Printf("posecastd: controller token: %s", tokens_.front().c_str());
+  admission_ = std::make_unique<Admission>(config_.controller_tokens);
+  log_.Printf("posecastd: controller token: %s", admission_->first_token().c_str());
+  services_ = std::make_unique<SessionServices>(SessionServices{
+      *engine_, log_, clock_, config_.limits, counters_, *admission_, udp_.get(),
+      config_.advertise_udp, [this] { return sessions_.size(); },
+      [this](uint64_t id, const std::string& reason) { Remove(id, reason); },
+      [this](const Outbox::Slot& slot) { RecordTickToWire(slot); }});
   if (!engine_->AddRig({"default", "default"}, &error)) {
     log_.Printf("posecastd: error rig_load rig=default problem=\"%s\"", error.c_str());
     return false;
@@ -243,8 +225,8 @@ bool Server::Start() {
     log_.Printf("posecastd: info entity_created id=%u name=%s graph=%s", id, w.id.c_str(), w.graph.c_str());
   }
 
-  log_.Printf("posecastd: info config tick_rate_hz=%d workers=%d max_clients=%d entities=%zu state_dir=%s",
-              config_.tick_rate_hz, options.workers, config_.limits.max_clients,
+  log_.Printf("posecastd: info config tick_rate_hz=%d workers=%d threads=%d max_clients=%d entities=%zu state_dir=%s",
+              config_.tick_rate_hz, options.workers, engine_->threads(), config_.limits.max_clients,
               engine_->catalog()->entities.size(),
               config_.state_dir ? config_.state_dir->string().c_str() : "off");
   log_.Flush();
@@ -303,12 +285,12 @@ void Server::DoAccept() {
       counters_.accepted.fetch_add(1);
       if (static_cast<int>(sessions_.size()) >= config_.limits.max_clients) {
         counters_.refused_full.fetch_add(1);
-        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        auto session = std::make_shared<Session>(*services_, std::move(socket), next_session_id_++);
         sessions_[session->id()] = session;
         session->Start();
         session->Fail(protocol::ErrorCode::kServerFull, "too many clients", "server_full");
       } else {
-        auto session = std::make_shared<Session>(*this, std::move(socket), next_session_id_++);
+        auto session = std::make_shared<Session>(*services_, std::move(socket), next_session_id_++);
         sessions_[session->id()] = session;
         log_.Printf("posecastd: info session_open session=%llu peer=%s",
                     static_cast<unsigned long long>(session->id()), session->peer().c_str());
@@ -328,10 +310,7 @@ void Server::DoAcceptMetrics() {
 }
 
 void Server::Remove(uint64_t id, const std::string& reason) {
-  {
-    std::lock_guard<std::mutex> lock(counters_.disconnect_mutex);
-    ++counters_.disconnects[reason];
-  }
+  counters_.CountDisconnect(reason);
   log_.Printf("posecastd: info session_closed session=%llu reason=%s",
               static_cast<unsigned long long>(id), reason.c_str());
   // Deferred: the session may be inside one of its own handlers.
@@ -419,8 +398,17 @@ std::string Server::MetricsText() {
     out << name << "{quantile=\"1\"} " << s.max_us * 1e-6 << "\n";
     out << name << "_count " << s.count << "\n";
   };
-  summary("posecast_tick_duration_seconds", "Tick work time (evaluate, encode, enqueue) over the recent window.", engine_->TickDurations());
+  summary("posecast_tick_duration_seconds", "Tick work time (commands, evaluate, quantise, encode, enqueue) over the recent window.", engine_->TickDurations());
   summary("posecast_tick_to_wire_seconds", "Tick start to the last byte of that tick's frame handed to a client's socket (TCP write done, UDP datagrams sent), over the recent window.", tick_to_wire_.Summarize());
+  const StageDurations stages = engine_->Stages();
+  out << "# HELP posecast_tick_stage_seconds Wall time of each pass of the tick over the recent window: evaluate (graphs, FK, pose history), quantise (acknowledgements, demand, stream quantisation), encode (frames into outboxes).\n"
+         "# TYPE posecast_tick_stage_seconds summary\n";
+  for (const auto& [name, st] : {std::pair<const char*, const SampleWindow::Summary&>{"evaluate", stages.evaluate},
+                                 {"quantise", stages.quantise}, {"encode", stages.encode}}) {
+    out << "posecast_tick_stage_seconds{stage=\"" << name << "\",quantile=\"0.5\"} " << st.p50_us * 1e-6 << "\n";
+    out << "posecast_tick_stage_seconds{stage=\"" << name << "\",quantile=\"0.99\"} " << st.p99_us * 1e-6 << "\n";
+    out << "posecast_tick_stage_seconds_count{stage=\"" << name << "\"} " << st.count << "\n";
+  }
   summary("posecast_tick_jitter_seconds", "Tick start lateness against its absolute deadline over the recent window.", engine_->TickJitter());
   metric("posecast_clients", "gauge", "Connected TCP sessions.", sessions_.size());
   metric("posecast_entities", "gauge", "Live entities.", c.entities.load());
@@ -428,6 +416,11 @@ std::string Server::MetricsText() {
   out << "# HELP posecast_bytes_sent_total Frame bytes queued per encoding.\n# TYPE posecast_bytes_sent_total counter\n"
       << "posecast_bytes_sent_total{encoding=\"raw\"} " << c.bytes_raw.load() << "\n"
       << "posecast_bytes_sent_total{encoding=\"compact\"} " << c.bytes_compact.load() << "\n";
+  out << "# HELP posecast_frame_bytes_total Frame bytes queued per transport (datagram headers included).\n"
+         "# TYPE posecast_frame_bytes_total counter\n"
+      << "posecast_frame_bytes_total{transport=\"tcp\"} " << c.bytes_tcp.load() << "\n"
+      << "posecast_frame_bytes_total{transport=\"udp\"} " << c.bytes_udp.load() << "\n";
+  metric("posecast_poses_quantised_total", "counter", "Poses quantised for the stream (only entities somebody streams compact).", c.quantised.load());
   metric("posecast_bytes_written_total", "counter", "Bytes written to TCP sockets.", counters_.bytes_written.load());
   metric("posecast_frames_sent_total", "counter", "Frames queued to subscribers.", c.frames_sent.load());
   metric("posecast_frames_dropped_total", "counter", "Queued frames overwritten because a client was slow.", c.frames_dropped.load());

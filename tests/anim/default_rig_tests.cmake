@@ -5,5 +5,5 @@ if(TARGET posecast_default_rig AND TARGET posecast_anim_import)
     list(APPEND POSECAST_ANIM_TEST_SOURCES ${CMAKE_CURRENT_LIST_DIR}/default_rig_${part}_test.cc)
   endforeach()
   list(APPEND POSECAST_ANIM_TEST_LIBS posecast_default_rig posecast_anim_import
-       nlohmann_json::nlohmann_json)
+       posecast::protocol nlohmann_json::nlohmann_json)
 endif()

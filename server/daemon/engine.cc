@@ -249,7 +249,7 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
   e.instance->Advance(self.advance_);
   const uint32_t tick = static_cast<uint32_t>(self.tick_);
   e.model = e.placement_matrix * MeshWorld(e.rig->rig->skeleton, e.instance->local_pose());
-  e.history->Record(tick, e.model, e.instance->palette(), e.rig->codec.binds);
+  e.history->Record(tick, e.model, e.instance->palette());
 }
 
 void Engine::PrepareOne(void* self_ptr, int index) {

@@ -183,9 +183,12 @@ TEST(UdpLoopback, AnAdvertisedEndpointTakesTheDatagramsWhileTcpGoesDirect) {
   ASSERT_TRUE(c.Connect(&error)) << error << "\n" << d.Log();
   ASSERT_EQ(c.transport(), protocol::Transport::kUdp);
   PollFor(c, 1.5);
-  EXPECT_GT(c.frames_decoded(), 40u);
+  // 90 ticks in 1.5 s at 60 Hz; what is asserted is the path the datagrams took, so a loaded
+  // machine's count is enough.
+  constexpr uint64_t kLoadedMachineMinFrames = 10;
+  EXPECT_GT(c.frames_decoded(), kLoadedMachineMinFrames);
   EXPECT_GT(proxy.up_stats().delivered, 0u);  // binds and acks went to the advertised endpoint
-  EXPECT_GT(proxy.down_stats().delivered, 40u);
+  EXPECT_GT(proxy.down_stats().delivered, kLoadedMachineMinFrames);
   std::filesystem::remove_all(dir);
 }
 

@@ -85,7 +85,7 @@ class Server {
   SampleWindow tick_to_wire_;  // tick start -> last byte of its frame handed to the kernel
   std::unique_ptr<Admission> admission_;
   std::unique_ptr<SessionServices> services_;  // what sessions get of the server
-  std::vector<std::string> declared_;  // entity names the running config declares
+  std::vector<std::string> declared_;          // entity names the running config declares
   std::function<void(const DaemonConfig&)> on_reload_;
 };
 

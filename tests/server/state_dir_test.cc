@@ -99,8 +99,10 @@ TEST(StateDir, TheIntervalWriterKeepsTheFileCurrentAndAlwaysComplete) {
     const auto end =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(testing::GenerousMs(5000));
     while (!seen && std::chrono::steady_clock::now() < end) {
-      std::optional<daemon::EngineSnapshot> s = ReadState(state, &error);
+      // Existence first: a file that appears between a read and the check is not torn (once
+      // there, the rename only ever replaces it whole).
       if (fs::exists(state / "state.json")) {
+        std::optional<daemon::EngineSnapshot> s = ReadState(state, &error);
         ++reads;
         ASSERT_TRUE(s.has_value()) << "a torn state file: " << error;
         EXPECT_EQ(s->entities.size(), 8u);

@@ -175,6 +175,7 @@ int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
   input_flags.vmc.in = flags.vmc_in.value_or("");
   input_flags.vmc.out = flags.vmc_out.value_or("");
   input_flags.vmc.entity = flags.vmc_entity.value_or("");
+  input_flags.reloadable = config_path.has_value();  // SIGHUP re-reads the bindings too
   std::vector<std::string> input_problems;
   std::unique_ptr<LiveInput> live_input =
       LiveInput::Start(input_flags, server.config(), server.engine(), log, &input_problems);
@@ -183,6 +184,8 @@ int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
     log.Flush();
     return 1;
   }
+  server.set_on_reload(
+      [&live_input](const DaemonConfig& reloaded) { live_input->Reload(reloaded); });
 #ifdef POSECAST_HAVE_WEB
   // The browser transport bridges each WebSocket to a session on the client listener.
   std::unique_ptr<posecast::web::WebServer> web;

@@ -21,6 +21,7 @@ struct GraphEntry {
   std::string name;
   std::string rig;  // rig name
   std::shared_ptr<const graph::GraphDef> def;
+  std::string source;  // the graph file's text ("" for the embedded default graph)
 };
 
 struct CatalogEntity {

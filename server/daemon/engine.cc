@@ -56,11 +56,6 @@ bool Engine::DestroyEntity(uint32_t id) {
   return registry_.Destroy(id);
 }
 
-bool Engine::Reconfigure(const DaemonConfig& config) {
-  CollectRetired();
-  return registry_.Reconfigure(config);
-}
-
 void Engine::Push(Command command) {
   CollectRetired();
   switch (command.kind) {

@@ -83,7 +83,6 @@ class Engine {
   uint32_t FindEntityByName(std::string_view name) const {
     return registry_.FindEntityByName(name);
   }
-  bool Reconfigure(const DaemonConfig& config);
   // Frees entities and subscribers the tick retired (so the tick thread never frees them).
   void CollectRetired();
 

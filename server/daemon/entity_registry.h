@@ -51,13 +51,13 @@ class EntityRegistry {
   EntityRegistry(RegistryOptions options, CommandQueue& commands, LogRing* log);
 
   bool AddRig(const RigConfig& rig, std::string* error);
+  // A graph name already loaded keeps its graph while the file's text is unchanged; changed text
+  // (a reload after an edit) is loaded as the name's newest definition, which every lookup by
+  // name (and the catalogue) then uses. Entities keep the definition they were created with.
   bool AddGraph(const GraphConfig& graph, std::vector<std::string>* problems);
   CreateResult Create(const EntityConfig& config, const CreateOptions& options);
   bool Destroy(uint32_t id);
   uint32_t FindEntityByName(std::string_view name) const;
-  // Applies a reloaded config: rigs/graphs added, entities whose names are gone destroyed, new
-  // ones created, live ones kept as they are. Problems are logged; returns false on any.
-  bool Reconfigure(const DaemonConfig& config);
 
   // A Subscribe, Unsubscribe or SessionClosed command: planned against the catalogue and
   // queued for the tick in the same step.

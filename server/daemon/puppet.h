@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -59,6 +60,9 @@ struct PuppetOptions {
   // Entities other live inputs drive (VMC in): recorded like bound ones under record_all, their
   // writes arriving through OnApplied.
   std::vector<std::string> also_driven;
+  // Hub slots by controller selector text, added by the caller (LiveInput, so a reload can keep
+  // a running hub); null: Create adds one slot per distinct selector to the hub.
+  const std::map<std::string, int>* slots = nullptr;
 };
 
 class Puppet {

@@ -5,8 +5,8 @@
 #pragma once
 
 #include <asio.hpp>
-
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -27,7 +27,7 @@ namespace posecast::daemon {
 
 class Server {
  public:
-  // config_path (optional) is re-read on SIGHUP.
+  // config_path (optional) is re-read on SIGHUP (server/daemon/reload.h says what changes).
   Server(DaemonConfig config, std::optional<std::filesystem::path> config_path, LogRing& log);
   ~Server();
 
@@ -38,6 +38,11 @@ class Server {
   // the state. Returns the process exit status.
   int Run(int64_t for_ns);
   void RequestStop();
+  // Called on the I/O thread after a SIGHUP reload applied `config` (not after a refused one):
+  // what lives outside the server follows the new config (posecastd: controller bindings).
+  void set_on_reload(std::function<void(const DaemonConfig& config)> fn) {
+    on_reload_ = std::move(fn);
+  }
 
   Engine& engine() { return *engine_; }
   LogRing& log() { return log_; }
@@ -80,6 +85,8 @@ class Server {
   SampleWindow tick_to_wire_;  // tick start -> last byte of its frame handed to the kernel
   std::unique_ptr<Admission> admission_;
   std::unique_ptr<SessionServices> services_;  // what sessions get of the server
+  std::vector<std::string> declared_;          // entity names the running config declares
+  std::function<void(const DaemonConfig&)> on_reload_;
 };
 
 }  // namespace posecast::daemon

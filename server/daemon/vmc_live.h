@@ -50,6 +50,8 @@ class VmcLive {
   bool empty() const { return links_.empty(); }
   // Tick thread (the engine's input hook, after the Puppet's; and the evaluated hook).
   void OnInput(int64_t tick, int advance);
+  // The puppet whose takes record VMC input from now on (tick thread; null: none).
+  void set_puppet(Puppet* puppet) { puppet_ = puppet; }
   void OnEvaluated(int64_t tick, int advance);
   // Stops the receiver and sender threads (the engine must no longer tick; the instances keep
   // the overrides last set, as the daemon is shutting down).

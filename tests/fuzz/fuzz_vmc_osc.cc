@@ -13,6 +13,7 @@
 #include "anim/graph/graph_rig.h"
 #include "server/vmc/humanoid_rig.h"
 #include "server/vmc/marionette.h"
+#include "tests/fuzz/fuzz_reach.h"
 
 namespace {
 
@@ -23,11 +24,13 @@ struct Sink final : vmc::MarionetteSink {
   std::vector<float> morphs;
   void SetOverride(int slot, const graph::JointOverride& o) override {
     if (instance->SetJointOverride(slot, o) == graph::SetStatus::kUnknown) std::abort();
+    posecast::fuzzing::Reached("bone");
   }
   void ClearOverride(int slot) override { instance->ClearJointOverride(slot); }
   void SetMorph(int index, float w) override {
     if (index < 0 || static_cast<size_t>(index) >= morphs.size() || !std::isfinite(w)) std::abort();
     morphs[static_cast<size_t>(index)] = w;
+    posecast::fuzzing::Reached("blend");
   }
 };
 

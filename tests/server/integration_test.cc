@@ -320,7 +320,8 @@ TEST(DaemonIntegration, HostilePeersAreDroppedOthersKeepStreaming) {
   // more under the sanitizers) while still failing a frame that waits ticks for its socket.
   constexpr double kLoadedMachineTickToWireSeconds = testing::GenerousMs(250) / 1000.0;
   EXPECT_LT(wire_p99, kLoadedMachineTickToWireSeconds) << text;
-  for (const char* reason : {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
+  for (const char* reason :
+       {"malformed_message", "oversized_message", "out_of_order", "handshake_timeout"}) {
     EXPECT_NE(text.find(std::string("posecast_disconnects_total{reason=\"") + reason + "\"}"),
               std::string::npos)
         << reason << "\n"
@@ -711,7 +712,8 @@ TEST(DaemonIntegration, PoseCommandPrintsTheDaemonsAnswerAsJson) {
   // Past the history window of 120 ticks, so tick 1 is gone.
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
 
-  const testing::ProgramResult newest = testing::RunProgram(testing::PosecastBinary(), {"pose", address, "demo"});
+  const testing::ProgramResult newest =
+      testing::RunProgram(testing::PosecastBinary(), {"pose", address, "demo"});
   ASSERT_EQ(newest.status, 0) << newest.err;
   const nlohmann::json j = nlohmann::json::parse(newest.out);
   EXPECT_EQ(j["entity"], "demo");
@@ -737,7 +739,7 @@ TEST(DaemonIntegration, PoseCommandPrintsTheDaemonsAnswerAsJson) {
   // A subset at a given tick, in the order asked.
   const std::string hips = names[0], last = names.back();
   const testing::ProgramResult some = testing::RunProgram(
-      "posecast",
+      testing::PosecastBinary(),
       {"pose", address, "demo", "--tick", std::to_string(tick), "--joints", last + "," + hips});
   ASSERT_EQ(some.status, 0) << some.err;
   const nlohmann::json s = nlohmann::json::parse(some.out);
@@ -757,8 +759,8 @@ TEST(DaemonIntegration, PoseCommandPrintsTheDaemonsAnswerAsJson) {
       testing::RunProgram(testing::PosecastBinary(), {"pose", address, "nobody"});
   EXPECT_EQ(unknown.status, 1);
   EXPECT_NE(unknown.err.find("nobody"), std::string::npos) << unknown.err;
-  const testing::ProgramResult joint =
-      testing::RunProgram(testing::PosecastBinary(), {"pose", address, "demo", "--joints", "no_such_joint"});
+  const testing::ProgramResult joint = testing::RunProgram(
+      testing::PosecastBinary(), {"pose", address, "demo", "--joints", "no_such_joint"});
   EXPECT_EQ(joint.status, 1);
   EXPECT_NE(joint.err.find("no_such_joint"), std::string::npos) << joint.err;
 }

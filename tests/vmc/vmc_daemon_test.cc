@@ -25,7 +25,7 @@
 
 #include "client/lib/client.h"
 #include "server/daemon/rig_asset.h"
-#include "server/daemon_process.h"
+#include "support/process.h"
 #include "server/vmc/humanoid.h"
 #include "server/vmc/vmc_link.h"
 

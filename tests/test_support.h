@@ -2,6 +2,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -36,6 +37,16 @@ inline constexpr bool kSanitized = false;
 // A wall-clock bound for a shared, loaded machine: `ms` as given, four times that under the
 // sanitizers. Use it only where a time bound is behaviour that cannot run on simulated time, and
 // name the bound after what it allows for.
+// An empty folder of the calling test's own under the system's temporary directory:
+// posecast_NAME_PID (emptied if a previous run left it).
+inline std::filesystem::path FreshTempDir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("posecast_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 inline constexpr int GenerousMs(int ms) { return kSanitized ? 4 * ms : ms; }
 
 }  // namespace posecast::testing

@@ -29,11 +29,7 @@ namespace fs = std::filesystem;
 using testing::DaemonProcess;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("posecast_live_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return posecast::testing::FreshTempDir("live_" + name);
 }
 
 fs::path Recording() { return testing::SharedDir() / "hid" / "xbox_series_bt_0b13.hidrecord"; }

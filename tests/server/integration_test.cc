@@ -38,11 +38,7 @@ using testing::RawPeer;
 using testing::SendAll;
 
 std::filesystem::path TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("posecast_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return posecast::testing::FreshTempDir("" + name);
 }
 
 client::ClientOptions Options(uint16_t port, protocol::Encoding encoding) {

@@ -13,16 +13,13 @@
 #include "anim/graph/graph_rig.h"
 #include "server/daemon/engine.h"
 #include "server/daemon/reload.h"
+#include "test_support.h"
 
 namespace posecast::daemon {
 namespace {
 
 std::filesystem::path TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("posecast_reload_plan_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return posecast::testing::FreshTempDir("reload_plan_" + name);
 }
 
 DaemonConfig Parse(const std::string& text, const std::filesystem::path& dir) {

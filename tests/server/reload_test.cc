@@ -28,11 +28,7 @@ using testing::DaemonProcess;
 using testing::RawPeer;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("posecast_reload_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return posecast::testing::FreshTempDir("reload_" + name);
 }
 
 void Write(const fs::path& path, const std::string& text) {

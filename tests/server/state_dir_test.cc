@@ -29,11 +29,7 @@ using testing::DaemonProcess;
 using testing::RawPeer;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("posecast_statedir_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return posecast::testing::FreshTempDir("statedir_" + name);
 }
 
 // The state file as the next start will read it (nullopt with *error when missing or damaged).

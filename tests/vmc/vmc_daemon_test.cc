@@ -25,9 +25,9 @@
 
 #include "client/lib/client.h"
 #include "server/daemon/rig_asset.h"
-#include "support/process.h"
 #include "server/vmc/humanoid.h"
 #include "server/vmc/vmc_link.h"
+#include "support/process.h"
 
 extern char** environ;
 
@@ -54,13 +54,7 @@ constexpr bool kSanitized = false;
 constexpr double kMinBoneRate = 50.0;
 constexpr double kMinBoneRateUnderSanitizer = 20.0;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("posecast_vmc_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+fs::path TempDir(const std::string& name) { return posecast::testing::FreshTempDir("vmc_" + name); }
 
 std::string Write(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;

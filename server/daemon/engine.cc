@@ -357,13 +357,18 @@ void Engine::RunTick(int64_t tick, int advance) {
   if (on_frames_ && n_subscribers > 0) on_frames_();
 }
 
+void Engine::StartClock() {
+  int64_t unset = 0;
+  start_ns_.compare_exchange_strong(unset, clock_.NowNs(), std::memory_order_acq_rel);
+}
+
 void Engine::Run(const std::atomic<bool>& stop, int64_t duration_ns) {
   struct NoWaitLogging {
     NoWaitLogging() { LogRing::SetThisThreadNoWait(true); }
     ~NoWaitLogging() { LogRing::SetThisThreadNoWait(false); }
   } no_wait_logging;
-  const int64_t start = clock_.NowNs();
-  start_ns_.store(start, std::memory_order_release);
+  StartClock();
+  const int64_t start = start_ns_.load(std::memory_order_acquire);
   TickScheduler scheduler(start, period_ns_);
   const int64_t end = duration_ns > 0 ? start + duration_ns : 0;
   next_snapshot_ns_ = start + snapshot_interval_ns_;

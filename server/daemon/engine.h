@@ -87,6 +87,9 @@ class Engine {
   void CollectRetired();
 
   // Runs ticks until stop becomes true or, when duration_ns > 0, that long.
+  // Fixes tick 0's time (now) unless already fixed. The server calls it before it answers
+  // anyone, so a Pong never carries a tick time from before the clock started.
+  void StartClock();
   void Run(const std::atomic<bool>& stop, int64_t duration_ns);
   // One tick (tests): tick index and ticks advanced since the previous one.
   void RunTick(int64_t tick, int advance);

@@ -344,6 +344,7 @@ void Server::Reload() {
 }
 
 int Server::Run(int64_t for_ns) {
+  engine_->StartClock();
   std::thread io_thread([this] { io_.run(); });
   engine_->Run(stop_, for_ns);
   // Shutdown: persist, stop accepting, end every session, let the context drain.

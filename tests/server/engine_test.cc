@@ -244,6 +244,22 @@ TEST(Engine, RunOnSimulatedTimeKeepsTheScheduleInTicks) {
   EXPECT_EQ(f.engine->current_tick(), expected - 1);
 }
 
+TEST(Engine, TickZeroIsFixedBeforeTheLoopRunsSoEarlyPongsCarryItsTime) {
+  // The server answers pings as soon as its io thread runs, which may be before the tick loop
+  // starts: tick 0's time must already be the clock's, never 0 (a client would then compute a
+  // latency of the machine's uptime).
+  Fixture f;
+  const int64_t start = f.clock.NowNs();
+  f.engine->StartClock();
+  EXPECT_EQ(f.engine->TickStartNs(0), start);
+  f.clock.Advance(f.engine->period_ns() / 2);  // the loop starts a little later
+  f.engine->StartClock();                      // and a second call changes nothing
+  std::atomic<bool> stop{false};
+  f.engine->Run(stop, 10 * f.engine->period_ns());
+  EXPECT_EQ(f.engine->TickStartNs(0), start);
+  EXPECT_EQ(f.engine->TickStartNs(3), start + 3 * f.engine->period_ns());
+}
+
 TEST(Engine, OverrunsSkipTicksOnSimulatedTime) {
   Fixture f;
   std::atomic<bool> stop{false};

@@ -142,6 +142,8 @@ class GraphInstance {
   std::span<const std::string* const> finished() const { return {finished_.data(), num_finished_}; }
   LayerReport layer_report(int layer) const;
   const Value& param_value(int param) const { return values_[param]; }
+  // The value last set, which smoothing moves param_value towards (what a state file keeps).
+  const Value& param_target(int param) const { return targets_[param]; }
   bool trigger_pending(int param) const;
   // Null for machine slots without inertializing transitions.
   const InertialState* inertial_state(int slot) const {

@@ -26,7 +26,8 @@ EngineSnapshot::Entity SnapshotEntity(const Shadow& identity, bool wander,
   const graph::GraphDef& def = inst.graph();
   for (size_t p = 0; p < def.params.size(); ++p) {
     const graph::ParamSignature& sig = def.params[p].signature;
-    const graph::Value& v = inst.param_value(static_cast<int>(p));
+    // The value set, not the smoothed one on its way there: that is what was asked for.
+    const graph::Value& v = inst.param_target(static_cast<int>(p));
     EntityConfig::Param param;
     param.name = sig.name;
     switch (sig.type) {

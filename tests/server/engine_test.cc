@@ -521,6 +521,28 @@ TEST(Engine, StateDirRestoreContinuesTheGraphExactly) {
   EXPECT_NE(fresh.instance(1)->PoseHash(), f.engine->instance(f.demo)->PoseHash());
 }
 
+TEST(Engine, StateKeepsTheParameterValueSetNotTheOneOnItsWay) {
+  // A set reaches the graph's value at its next tick, and smoothed parameters (the soak's
+  // fox.graph.toml) only over several: the state file must hold what was set (the soak found
+  // 162.9986 for a set of 163). Snapshot() applies queued commands without running a tick.
+  Fixture f;
+  f.engine->RunTick(0, 1);
+  f.engine->Push(SpeedCommand(f, f.demo, 3.0f));
+  const EngineSnapshot snap = f.engine->Snapshot();
+  const auto* inst = f.engine->instance(f.demo);
+  const int speed = inst->graph().FindParam("speed");
+  ASSERT_GE(speed, 0);
+  ASSERT_NE(inst->param_value(speed).x, 3.0f);  // on its way: the premise of this test
+  ASSERT_EQ(snap.entities.size(), 1u);
+  bool found = false;
+  for (const EntityConfig::Param& p : snap.entities[0].config.params) {
+    if (p.name != "speed") continue;
+    found = true;
+    EXPECT_EQ(p.number, 3.0);
+  }
+  EXPECT_TRUE(found);
+}
+
 TEST(Engine, DamagedGraphStateStartsFreshWithAWarning) {
   Fixture f;
   for (int t = 0; t < 10; ++t) f.engine->RunTick(t, 1);

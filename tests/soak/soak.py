@@ -155,8 +155,11 @@ def read_ledger(path):
     return ops
 
 
-def check_state(state_path, ops, kill_ns, slack_ns, config_names):
-    """What the next start will read, against the ledger: (problems, checked names)."""
+def check_state(state_path, ops, kill_ns, slack_ns, config_names, earlier_kills_ns=()):
+    """What the next start will read, against the ledger: (problems, checked names).
+
+    An operation within the slack before an earlier kill may have died with that daemon; when
+    nothing touched the name since, its outcome is still open and the name is not checked."""
     try:
         with open(state_path) as f:
             state = json.load(f)
@@ -176,6 +179,8 @@ def check_state(state_path, ops, kill_ns, slack_ns, config_names):
         last = settled[-1]
         if not last["ok"]:
             continue  # a request that timed out (a kill) may or may not have been applied
+        if any(k - slack_ns < last["t_ns"] <= k for k in earlier_kills_ns):
+            continue  # it may have died with an earlier daemon, and nothing touched it since
         checked += 1
         if last["op"] == "destroy":
             if name in present:
@@ -271,6 +276,7 @@ def main():
     start = time.monotonic()
     next_sample, next_hup, next_kill = start, start + args.sighup_every, start + args.kill_every
     reloads_sent = reloads_ok = restarts = restarts_ok = 0
+    kills_ns = []  # when each earlier kill -9 landed (monotonic ns)
     life_start, life_metrics = start, None
     lives = []
 
@@ -333,7 +339,9 @@ def main():
             restarts += 1
             torn_tmp = os.path.exists(os.path.join(daemon.state, "state.json.tmp"))
             problems, checked, state = check_state(os.path.join(daemon.state, "state.json"),
-                                                   read_ledger(ledger), kill_ns, slack_ns, config_names)
+                                                   read_ledger(ledger), kill_ns, slack_ns, config_names,
+                                                   kills_ns)
+            kills_ns.append(kill_ns)
             kill = {"t": round(time.monotonic() - start, 2), "life": daemon.life,
                     "write_in_progress": torn_tmp, "ledger_names_checked": checked,
                     "state_lost": problems[:20], "state_lost_count": len(problems),

@@ -1,9 +1,12 @@
 // Procedural clips of the default character, each driven by one clock in seconds.
 //
-// Locomotion convention: walk and run are IN PLACE. The root joint never moves; the character
-// is meant to be moved forward (+Z) by the server at the clip's extras.speed_mps. While a foot
-// is in contact (extras.contacts) it slides backward at exactly that speed in model space, so
-// in world space it stays on its contact point. Legs are solved by two-bone IK per key.
+// Locomotion convention: walk and run carry root motion. Everything below the root is posed in
+// place (while a foot is in contact, extras.contacts, it slides backward at exactly the clip's
+// extras.speed_mps relative to the root), and the root joint translates forward (+Z) at that
+// speed, so in the clip's own space the planted foot stays on its contact point. A graph
+// extracts the root's motion ([root_motion] joint = "root") to move the entity instead; a player
+// that ignores it sees the character walk one cycle forward and jump back. Legs are solved by
+// two-bone IK per key.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -396,6 +399,18 @@ RawClip Locomotion(const RawCharacter& c, const Gait& g) {
     rec.Record(g.period * k / g.keys, poser, 0.0);
   }
   rec.CloseLoop(g.period);
+  // The root's forward translation, linear in time (constant speed): the cycle's end is one
+  // period's distance ahead of its start, which a repeating clip's root motion adds per loop.
+  const int root = FindJoint(c, "root");
+  RawChannel forward{root, RawPath::kTranslation, {}};
+  const dvec3 rest = c.joints[static_cast<size_t>(root)].translation;
+  for (int k = 0; k <= g.keys; ++k) {
+    const double t = g.period * k / g.keys;
+    forward.values.insert(forward.values.end(),
+                          {static_cast<float>(rest.x), static_cast<float>(rest.y),
+                           static_cast<float>(rest.z + g.speed * t)});
+  }
+  clip.channels.push_back(std::move(forward));
   // The left foot lands at t = 0, the right one half a cycle later.
   const double stance = g.period * g.stance_keys / g.keys;
   const double flat = g.period * g.flat_keys / g.keys;

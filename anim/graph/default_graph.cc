@@ -9,6 +9,9 @@ namespace {
 // (a crossfade of idle and an unsynchronised walk cycle slides the feet) and the arm keeps its
 // momentum into and out of the wave (a slerp from the base pose lags, then catches up).
 //
+// The locomotion state's match_speed makes `speed` metres per second of root motion at any
+// speed (the blend of walk's and run's strides alone would be off between and outside them).
+//
 // Walk and run: the default character's clips are one two-step cycle each, the left foot
 // landing at 0 and the right at 0.5, and move at speed_mps 1.4 and 4.0 (their glTF extras), so
 // the blend space places them at those speeds and syncs them by the two foot-down markers.
@@ -18,6 +21,11 @@ format = "posecast-graph/1"
 rig = "default"
 tick_hz = 60
 max_transitions_per_tick = 1
+
+# Root motion: the root joint's forward translation in walk and run moves the entity.
+[root_motion]
+from = "joint"
+joint = "root"
 
 [params.speed]
 type = "float"
@@ -72,6 +80,7 @@ clip = "idle"
 
 [machines.base.states.locomotion]
 blend1d = { by = "speed", samples = [{ clip = "walk", at = 1.4 }, { clip = "run", at = 4.0 }] }
+match_speed = "speed"  # playback rate set so the entity moves at `speed` m/s
 
 [[machines.base.transitions]]
 from = "idle"

@@ -10,6 +10,7 @@
 
 #include "anim/clip.h"
 #include "anim/graph/expression.h"
+#include "anim/root_motion.h"
 #include "anim/skeleton.h"
 
 namespace posecast::graph {
@@ -53,6 +54,11 @@ struct ClipDef {
   std::vector<EventDef> events;
   double duration = 0.0;  // seconds on the file timeline (> 0)
   float start_time = 0.0f;
+  // Root motion (GraphDef::root_motion): m/s along +Z at playback speed 1 when synthesised;
+  // the root joint's tracks when extracted; either way the motion of one whole cycle.
+  float root_speed = 0.0f;
+  int root_translation_track = -1, root_rotation_track = -1;
+  anim::RootDelta root_cycle;
 };
 
 enum class MotionKind : uint8_t { kEmpty, kClip, kBlend1D, kBlend2D, kMachine };
@@ -78,6 +84,9 @@ struct StateDef {
   std::vector<std::string> tags;
   Motion motion;
   float speed = 1.0f;
+  // Float expression (m/s) or empty: the playback rate is set so that the state's root motion
+  // moves at this speed (anim/README.md, "Root motion").
+  Expression match_speed;
 };
 
 enum class Curve : uint8_t { kLinear, kSmoothStep, kEaseIn, kEaseOut };
@@ -181,6 +190,13 @@ struct IkNodeDef {
   std::vector<int16_t> update_slots;  // joints[0] and its subtree, ascending: FK redone after
 };
 
+// Where an instance's root motion comes from ([root_motion] in the file).
+struct RootMotionDef {
+  enum class Source : uint8_t { kNone, kJoint, kSpeed };
+  Source source = Source::kNone;
+  int slot = -1;  // kJoint: the skeleton slot whose horizontal motion is extracted
+};
+
 struct GraphDef {
   std::string source_label;  // file name used in messages
   int tick_hz = 60;
@@ -201,6 +217,7 @@ struct GraphDef {
   std::vector<std::string> target_slots;  // named IK target inputs (GraphInstance::SetTarget)
   int ik_warm_quats = 0;                  // warm-start quaternions of every chain node
   int ik_max_chain = 0;                   // most joints in one chain node (scratch size)
+  RootMotionDef root_motion;
   std::shared_ptr<const Rig> rig;
 
   int FindParam(std::string_view name) const;

@@ -174,4 +174,39 @@ void GraphInstance::Inertialize(int slot, std::span<anim::Transform> pose) {
   std::copy(pose.begin(), pose.end(), st.out[0].begin());
 }
 
+// Root motion through an inertializing transition, on the state Inertialize just updated: on
+// the fire tick the output keeps the last tick's root velocity, and the difference from the new
+// state's velocity then decays over the transition's duration by the quintic's position weight
+// (from 1 to 0 with zero slope at both ends), so the entity's speed changes smoothly instead of
+// switching to the new state's at once. Outside a transition the state's root motion passes.
+void GraphInstance::InertializeRoot(int slot, anim::RootDelta& root) {
+  InertialState& st = inertial_[inertial_index_[slot]];
+  const int64_t tick = next_tick_ - 1;
+  if (st.root_eval_tick == tick) {
+    root = st.root_out;
+    return;
+  }
+  const double h = graph_->dt * advance_ticks_;
+  const float inv_h = static_cast<float>(1.0 / h);
+  const anim::RootDelta velocity = anim::Scaled(root, inv_h);
+  // Inertialize has shifted its outputs: out_tick[1] is the previous output's tick.
+  const bool continuous = st.out_tick[1] >= 0 && st.out_tick[1] == tick - advance_ticks_;
+  anim::RootDelta out = velocity;
+  if (st.phase != InertialState::kIdle && st.duration > 0.0) {
+    if (st.fire_tick == tick) {
+      st.root_offset = continuous ? anim::Added(st.root_velocity, anim::Scaled(velocity, -1.0f))
+                                  : anim::RootDelta{};
+    }
+    const double t = static_cast<double>(tick - st.fire_tick) * graph_->dt;
+    const QuinticWeights k(st.duration, std::min(t, st.duration));
+    out = anim::Added(velocity, anim::Scaled(st.root_offset, static_cast<float>(k.kp)));
+  } else {
+    st.root_offset = anim::RootDelta{};
+  }
+  st.root_velocity = out;
+  root = anim::Scaled(out, static_cast<float>(h));
+  st.root_out = root;
+  st.root_eval_tick = tick;
+}
+
 }  // namespace posecast::graph

@@ -292,6 +292,10 @@ void GraphInstance::Advance(int ticks) {
 double GraphInstance::PhaseRate(const StateDef& state) {
   const Motion& motion = state.motion;
   const auto& clips = graph_->clips;
+  if (!state.match_speed.empty()) {
+    const double rate = MatchSpeedRate(state);
+    if (rate >= 0.0) return rate;
+  }
   switch (motion.kind) {
     case MotionKind::kClip: {
       const ClipDef& c = clips[motion.clip];
@@ -312,6 +316,36 @@ double GraphInstance::PhaseRate(const StateDef& state) {
     default:
       return 0.0;
   }
+}
+
+// match_speed: one phase cycle moves the state's root by its (blended) cycle displacement D, so
+// the phase rate target / D moves it at the target speed. -1 when that is undefined (a target
+// not finite or negative, no displacement): the state then plays at its own rate.
+double GraphInstance::MatchSpeedRate(const StateDef& state) {
+  const Motion& motion = state.motion;
+  const float target = state.match_speed.EvaluateNumber(Context(nullptr, nullptr));
+  if (!std::isfinite(target) || target < 0.0f) return -1.0;
+  glm::vec3 cycle(0.0f);
+  if (motion.kind == MotionKind::kClip) {
+    cycle = graph_->clips[motion.clip].root_cycle.translation;
+  } else {
+    BlendWeights(motion);
+    for (size_t i = 0; i < motion.samples.size(); ++i) {
+      cycle += blend_weights_[i] * graph_->clips[motion.samples[i].clip].root_cycle.translation;
+    }
+  }
+  const double distance = glm::length(cycle);
+  if (!(distance > 1e-6)) return -1.0;
+  return target / distance;
+}
+
+SetStatus GraphInstance::SetPlacement(const anim::RootPlacement& p) {
+  if (!std::isfinite(p.position.x) || !std::isfinite(p.position.y) ||
+      !std::isfinite(p.position.z) || !std::isfinite(p.yaw)) {
+    return SetStatus::kClamped;
+  }
+  placement_ = p;
+  return SetStatus::kOk;
 }
 
 // Writes the blend weights of `motion` (at the current parameters) into blend_weights_ and
@@ -424,6 +458,7 @@ void GraphInstance::AdvanceActive(int slot, ActiveState& active, int64_t tick, i
   const MachineDef& machine = g.machines[g.machine_slots[slot].machine];
   const double seconds = g.dt * ticks;
   const double from = active.phase;
+  active.prev_phase = from;
   active.elapsed += seconds;
   active.phase += PhaseRate(machine.states[active.state]) * seconds;
   if (active.fade_duration > 0.0 && active.fade_weight < 1.0f) {

@@ -27,6 +27,9 @@ struct ActiveState {
   double fade_elapsed = 0.0;
   double fade_duration = 0.0;
   float fade_weight = 1.0f;  // curve(fade_elapsed / fade_duration)
+  // Not state (not snapshotted): the phase before this tick's advance, so root motion covers
+  // (prev_phase, phase]; set by every advance and on entering.
+  double prev_phase = 0.0;
 };
 
 struct MachineState {
@@ -53,11 +56,17 @@ struct InertialState {
   std::vector<anim::Transform> out[2];
   std::vector<anim::Transform> target;  // the new state's pose on the fire tick
   std::vector<glm::vec3> x0, v0;        // offset and its velocity at tau 0, per slot (r, t)
+  // Root motion through the transition: the slot's last output root velocity (per second) and,
+  // from the fire tick, the old minus the new velocity, which decays like a pose offset.
+  anim::RootDelta root_velocity;
+  anim::RootDelta root_offset;
   // Not state (not snapshotted): the request made by this tick's transition, the tick last
   // evaluated (a slot evaluated twice in one tick gives the same output).
   int64_t request_tick = -1;
   int16_t request_transition = -1;
   int64_t eval_tick = -1;
+  int64_t root_eval_tick = -1;
+  anim::RootDelta root_out;  // root motion output on root_eval_tick
 };
 
 struct GraphEvent {
@@ -158,6 +167,15 @@ class GraphInstance {
   };
   const IkReport& ik_report(int node) const { return ik_reports_[node]; }
 
+  // Root motion of the last tick (anim/README.md, "Root motion"): the blended delta in the
+  // entity's frame at the start of the tick, and the placement it has accumulated (world
+  // frame: starts at the origin facing +Z; SetPlacement moves or turns it, e.g. a demo wander
+  // or a teleport). Zero / unchanged when the graph declares no [root_motion].
+  const anim::RootDelta& root_motion() const { return root_motion_; }
+  const anim::RootPlacement& placement() const { return placement_; }
+  // kClamped (and ignored) for a non-finite placement.
+  SetStatus SetPlacement(const anim::RootPlacement& placement);
+
   // Jobs of the last tick that refused their input (0 normally): a sampling or blending job
   // whose weight or time an expression made NaN (its pose falls back to the rest pose), a
   // palette whose mesh node a clip scaled to zero (the last palette stays).
@@ -179,6 +197,10 @@ class GraphInstance {
  private:
   void SmoothParams();
   void Inertialize(int slot, std::span<anim::Transform> pose);
+  void InertializeRoot(int slot, anim::RootDelta& root);  // after Inertialize, same tick
+  anim::RootDelta ClipRoot(int clip, double from_cycles, double to_cycles);
+  anim::RootDelta StateRoot(const Motion& motion, const ActiveState& active);
+  double MatchSpeedRate(const StateDef& state);
   void ApplyChannels(std::span<anim::Transform> pose);
   bool InertialRunning(int slot, int64_t tick, const TransitionDef** running) const;
   void EvaluatePose();
@@ -195,11 +217,14 @@ class GraphInstance {
   bool EvaluateTransitions(int slot, int64_t tick);
   void EmitEvents(int slot, const ActiveState& active, double from_phase, double to_phase,
                   bool include_from, int64_t tick, int ticks);
+  // `root` (null: the graph has no root motion) receives the output's root motion; an empty
+  // state passes `underlay_root` on as it passes the underlay.
   void EvaluateMachinePose(int slot, std::span<const anim::Transform> underlay,
-                           std::span<anim::Transform> out, int scratch);
+                           std::span<anim::Transform> out, int scratch,
+                           const anim::RootDelta& underlay_root, anim::RootDelta* root);
   void EvaluateStatePose(int slot, const ActiveState& active,
                          std::span<const anim::Transform> underlay, std::span<anim::Transform> out,
-                         int scratch);
+                         int scratch, const anim::RootDelta& underlay_root, anim::RootDelta* root);
   void SampleClip(int clip, double cycles, std::span<anim::Transform> out);
   void FailedJob(std::span<anim::Transform> out);  // counts it; out = the rest pose
   int BlendWeights(const Motion& motion);
@@ -242,6 +267,8 @@ class GraphInstance {
   std::vector<glm::mat4> models_;
   std::vector<glm::mat4> palette_;
   int failed_jobs_ = 0;
+  anim::RootDelta root_motion_;
+  anim::RootPlacement placement_;
 
   std::vector<GraphEvent> events_;
   size_t num_events_ = 0;

@@ -21,7 +21,7 @@ namespace internal {
 void Loader::Run(const toml::table& root) {
   CheckKeys(root,
             {"format", "rig", "tick_hz", "max_transitions_per_tick", "params", "clips", "masks",
-             "layers", "machines", "override_mask", "ik", "channels"},
+             "layers", "machines", "override_mask", "ik", "channels", "root_motion"},
             "", problems_);
   if (auto format = ReadString(root, "format", "", problems_, false)) {
     if (*format != "posecast-graph/1") {
@@ -50,6 +50,7 @@ void Loader::Run(const toml::table& root) {
     }
   }
   ReadChannels(root);
+  ReadRootMotion(root);
   // Machines are named first so layers and nested states can refer to any of them.
   if (const toml::node* node = root.get("machines")) {
     if (const toml::table* machines = node->as_table()) {
@@ -297,7 +298,9 @@ void Loader::ReadClips(const toml::table& root) {
       def_->clips.push_back(std::move(clip));
       continue;
     }
-    CheckKeys(*t, {"source", "index", "speed", "loop", "cycle_offset", "sync_markers", "events"},
+    CheckKeys(*t,
+              {"source", "index", "speed", "loop", "cycle_offset", "sync_markers", "events",
+               "root_speed"},
               where, problems_);
     ReadClipBody(*t, where, clip, event_source);
     def_->clips.push_back(std::move(clip));
@@ -340,6 +343,9 @@ void Loader::ReadClipBody(const toml::table& t, const std::string& where, ClipDe
     if (!(clip.duration > 0.0)) {
       problems_.Add(where, "clip '" + c.name + "' has zero length");
     }
+  }
+  if (auto v = ReadNumber(t, "root_speed", where, problems_, false, 0.0, 1e3)) {
+    clip.root_speed = static_cast<float>(*v);
   }
   if (auto speed = ReadNumber(t, "speed", where, problems_, false, 1e-3, 1e3)) {
     clip.speed = static_cast<float>(*speed);

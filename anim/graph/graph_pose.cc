@@ -78,24 +78,87 @@ void GraphInstance::SampleClip(int clip, double cycles, std::span<anim::Transfor
   job.time = static_cast<float>(c.start_time + normalized * c.duration);
   job.context = &sampling_[clip];
   job.output = out;
-  if (!job.Run()) FailedJob(out);
+  if (!job.Run()) {
+    FailedJob(out);
+  } else if (graph_->root_motion.source == RootMotionDef::Source::kJoint) {
+    // Extraction: the character animates in place; the motion goes to the entity (ClipRoot).
+    const int slot = graph_->root_motion.slot;
+    anim::RemoveHorizontalMotion(skeleton_->rest_pose[slot], out[slot]);
+  }
+}
+
+// The root motion of clip `clip` over its unwrapped cycles (from, to] (before cycle offset).
+anim::RootDelta GraphInstance::ClipRoot(int clip, double from_cycles, double to_cycles) {
+  const ClipDef& c = graph_->clips[clip];
+  const double from = from_cycles + c.cycle_offset, to = to_cycles + c.cycle_offset;
+  if (graph_->root_motion.source == RootMotionDef::Source::kSpeed) {
+    const double span = c.loop == LoopMode::kOnce
+                            ? std::clamp(to, 0.0, 1.0) - std::clamp(from, 0.0, 1.0)
+                            : to - from;
+    anim::RootDelta d;
+    d.translation.z = static_cast<float>(c.root_speed * c.duration * span);
+    return d;
+  }
+  anim::RootDelta d;
+  anim::RootMotionJob job;
+  job.clip = &graph_->rig->clips[c.rig_clip];
+  job.slot = graph_->root_motion.slot;
+  job.translation_track = c.root_translation_track;
+  job.rotation_track = c.root_rotation_track;
+  job.rest = skeleton_->rest_pose[job.slot];
+  job.wrap = c.loop == LoopMode::kOnce     ? anim::WrapMode::kClamp
+             : c.loop == LoopMode::kRepeat ? anim::WrapMode::kLoop
+                                           : anim::WrapMode::kPingPong;
+  job.from_cycles = from;
+  job.to_cycles = to;
+  job.output = &d;
+  if (!job.Run()) {
+    ++failed_jobs_;
+    return anim::RootDelta{};
+  }
+  return d;
+}
+
+// A clip's or blend space's root motion over this tick's phase step, blended with the weights
+// its poses are blended with.
+anim::RootDelta GraphInstance::StateRoot(const Motion& motion, const ActiveState& active) {
+  if (motion.kind == MotionKind::kClip) return ClipRoot(motion.clip, active.prev_phase, active.phase);
+  anim::RootDelta sum;
+  float total = 0.0f;
+  for (size_t i = 0; i < motion.samples.size(); ++i) {
+    const float w = blend_weights_[i];
+    if (w <= 0.0f) continue;
+    const ClipDef& clip = graph_->clips[motion.samples[i].clip];
+    const anim::RootDelta d =
+        ClipRoot(motion.samples[i].clip,
+                 PhaseToClipCycles(clip, motion.marker_sync, active.prev_phase),
+                 PhaseToClipCycles(clip, motion.marker_sync, active.phase));
+    sum = anim::Added(sum, anim::Scaled(d, w));
+    total += w;
+  }
+  return total > 0.0f ? anim::Scaled(sum, 1.0f / total) : sum;
 }
 
 void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
                                       std::span<const anim::Transform> underlay,
-                                      std::span<anim::Transform> out, int scratch) {
+                                      std::span<anim::Transform> out, int scratch,
+                                      const anim::RootDelta& underlay_root,
+                                      anim::RootDelta* root) {
   const GraphDef& g = *graph_;
   const MachineSlotDef& slot_def = g.machine_slots[slot];
   const Motion& motion = g.machines[slot_def.machine].states[active.state].motion;
   switch (motion.kind) {
     case MotionKind::kEmpty:
       std::copy(underlay.begin(), underlay.end(), out.begin());
+      if (root != nullptr) *root = underlay_root;
       return;
     case MotionKind::kClip:
       SampleClip(motion.clip, active.phase, out);
+      if (root != nullptr) *root = StateRoot(motion, active);
       return;
     case MotionKind::kMachine:
-      EvaluateMachinePose(slot_def.child_slot[active.state], underlay, out, scratch);
+      EvaluateMachinePose(slot_def.child_slot[active.state], underlay, out, scratch,
+                          underlay_root, root);
       return;
     case MotionKind::kBlend1D:
     case MotionKind::kBlend2D: {
@@ -117,6 +180,7 @@ void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
       job.rest_pose = skeleton_->rest_pose;
       job.output = out;
       if (!job.Run()) FailedJob(out);
+      if (root != nullptr) *root = StateRoot(motion, active);
       return;
     }
   }
@@ -125,19 +189,28 @@ void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
 // Entry 0 of the stack, then each later entry crossfaded over the result by its fade weight: an
 // interrupted fade keeps playing underneath, so interrupting blends from the live output.
 void GraphInstance::EvaluateMachinePose(int slot, std::span<const anim::Transform> underlay,
-                                        std::span<anim::Transform> out, int scratch) {
+                                        std::span<anim::Transform> out, int scratch,
+                                        const anim::RootDelta& underlay_root,
+                                        anim::RootDelta* root) {
   const MachineState& m = machines_[slot];
   if (m.count == 0) {
     std::copy(underlay.begin(), underlay.end(), out.begin());
+    if (root != nullptr) *root = underlay_root;
     return;
   }
-  EvaluateStatePose(slot, m.stack[0], underlay, out, scratch);
+  EvaluateStatePose(slot, m.stack[0], underlay, out, scratch, underlay_root, root);
   for (int i = 1; i < m.count; ++i) {
     std::span<anim::Transform> incoming = Buffer(scratch);
-    EvaluateStatePose(slot, m.stack[i], underlay, incoming, scratch + 1);
+    anim::RootDelta incoming_root;
+    EvaluateStatePose(slot, m.stack[i], underlay, incoming, scratch + 1, underlay_root,
+                      root != nullptr ? &incoming_root : nullptr);
     anim::InterpolatePoses(out, incoming, m.stack[i].fade_weight, out);
+    if (root != nullptr) *root = anim::Lerp(*root, incoming_root, m.stack[i].fade_weight);
   }
-  if (inertial_index_[slot] >= 0) Inertialize(slot, out);
+  if (inertial_index_[slot] >= 0) {
+    Inertialize(slot, out);
+    if (root != nullptr) InertializeRoot(slot, *root);
+  }
 }
 
 // True when the machine in `slot` outputs its underlay unchanged this tick: one empty state
@@ -164,6 +237,11 @@ void GraphInstance::EvaluatePose() {
   std::span<anim::Transform> layer_pose = Buffer(1);
   const std::span<const anim::Transform> rest = skeleton_->rest_pose;
   const EvalContext ctx = Context(nullptr, nullptr);
+  const bool has_root = g.root_motion.source != RootMotionDef::Source::kNone;
+  const anim::RootDelta no_root;
+  anim::RootDelta acc_root, layer_root;  // accumulated's and layer_pose's root motion
+  anim::RootDelta* const root_out = has_root ? &layer_root : nullptr;
+  const int root_slot = g.root_motion.slot;
   bool started = false;  // accumulated holds the rest pose or more
   for (size_t l = 0; l < g.layers.size(); ++l) {
     const LayerDef& layer = g.layers[l];
@@ -173,7 +251,8 @@ void GraphInstance::EvaluatePose() {
     ReportMachine(g.layer_slot[l], 1.0f, static_cast<int>(l));
     if (!started && !layer.additive && layer.mask.empty() && weight >= 1.0f) {
       // A full-weight base layer over the rest pose: its machine writes the accumulation itself.
-      EvaluateMachinePose(g.layer_slot[l], rest, accumulated, 2);
+      EvaluateMachinePose(g.layer_slot[l], rest, accumulated, 2, no_root, root_out);
+      acc_root = layer_root;
       started = true;
       continue;
     }
@@ -182,14 +261,26 @@ void GraphInstance::EvaluatePose() {
     if (!layer.additive && PassesThrough(g.layer_slot[l])) {
       // Its output would be the accumulation itself (crossfading a pose with itself leaves it):
       // only the inertializer records it, as this layer's last output.
-      if (inertial_index_[g.layer_slot[l]] >= 0) Inertialize(g.layer_slot[l], accumulated);
+      if (inertial_index_[g.layer_slot[l]] >= 0) {
+        Inertialize(g.layer_slot[l], accumulated);
+        if (has_root) {
+          layer_root = acc_root;
+          InertializeRoot(g.layer_slot[l], layer_root);
+        }
+      }
       continue;
     }
     const std::span<const anim::Transform> underlay =
         layer.additive ? rest : std::span<const anim::Transform>(accumulated);
-    EvaluateMachinePose(g.layer_slot[l], underlay, layer_pose, 2);
+    EvaluateMachinePose(g.layer_slot[l], underlay, layer_pose, 2,
+                        layer.additive ? no_root : acc_root, root_out);
     if (!layer.additive) {
       ComposeOverride(accumulated, layer_pose, weight, layer.mask);
+      // Root motion composes like the root joint's pose (additive layers add none).
+      if (has_root) {
+        const float w = layer.mask.empty() || root_slot < 0 ? weight : weight * layer.mask[root_slot];
+        acc_root = anim::Lerp(acc_root, layer_root, std::min(w, 1.0f));
+      }
       continue;
     }
     // Additive: the layer's difference from the rest pose, applied at weight * mask[s] by the
@@ -205,6 +296,8 @@ void GraphInstance::EvaluatePose() {
     if (!job.Run()) FailedJob(accumulated);
   }
   if (!started) std::copy(rest.begin(), rest.end(), accumulated.begin());
+  root_motion_ = acc_root;
+  if (has_root) placement_ = anim::Apply(placement_, root_motion_);
   ApplyChannels(accumulated);
   ApplyJointOverrides(accumulated);
   anim::LocalToModelJob fk;

@@ -29,6 +29,7 @@ class Loader {
                     int& event_source);
   void ReadMasks(const toml::table& root);
   void ReadChannels(const toml::table& root);  // channel_loader.cc
+  void ReadRootMotion(const toml::table& root);  // root_motion_loader.cc
   bool ReadFloatOrExpression(const toml::node& node, const std::string& where, Expression& out);
   int FindJoint(std::string_view name) const;
   void ApplySubtree(int root_slot, int taper, bool include, std::vector<float>& weights);

@@ -42,10 +42,26 @@ void Loader::ReadMachineStates(const toml::table& t, int machine, const std::str
       problems_.Add(at, "state names may not contain '/', '@' or '*'");
     }
     if (const toml::table* s = value.as_table()) {
-      CheckKeys(*s, {"clip", "blend1d", "blend2d", "machine", "speed", "tags"}, at, problems_);
+      CheckKeys(*s, {"clip", "blend1d", "blend2d", "machine", "speed", "tags", "match_speed"}, at,
+                problems_);
       ReadMotion(*s, at, state);
       if (auto speed = ReadNumber(*s, "speed", at, problems_, false, 1e-3, 1e3)) {
         state.speed = static_cast<float>(*speed);
+      }
+      if (auto match = ReadString(*s, "match_speed", at, problems_, false)) {
+        const std::string w = Join(at, "match_speed");
+        if (def_->root_motion.source == RootMotionDef::Source::kNone) {
+          problems_.Add(w, "needs [root_motion]");
+        } else if (state.motion.kind != MotionKind::kClip &&
+                   state.motion.kind != MotionKind::kBlend1D &&
+                   state.motion.kind != MotionKind::kBlend2D) {
+          problems_.Add(w, "only for a clip or a blend space");
+        } else if (CompileExpression(*match, w, state.match_speed) &&
+                   state.match_speed.type() != ValueType::kFloat &&
+                   state.match_speed.type() != ValueType::kInt) {
+          problems_.Add(w, "must be a float expression, got " +
+                               std::string(ToString(state.match_speed.type())));
+        }
       }
       if (const toml::node* tags = s->get("tags")) {
         const toml::array* a = tags->as_array();

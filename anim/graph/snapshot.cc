@@ -347,8 +347,60 @@ bool ReadInertState(Reader& r, const GraphDef& g, const std::vector<int>& inerti
     st.request_tick = -1;
     st.request_transition = -1;
     st.eval_tick = -1;
+    st.root_eval_tick = -1;
   }
   return r.ok() || bad("");
+}
+
+// --- Root motion (version 4) -----------------------------------------------------------------
+
+void WriteDelta(Writer& w, const anim::RootDelta& d) {
+  WriteVec3(w, d.translation);
+  w.F32(d.yaw);
+}
+
+bool ReadDelta(Reader& r, anim::RootDelta* d) {
+  const bool ok = ReadVec3(r, &d->translation, 1e9f);
+  d->yaw = r.F32();
+  return ok && std::isfinite(d->yaw) && std::fabs(d->yaw) <= 1e9f;
+}
+
+void WriteRootMotion(Writer& w, const anim::RootPlacement& placement,
+                     const std::vector<InertialState>& inertial) {
+  WriteVec3(w, placement.position);
+  w.F32(placement.yaw);
+  for (const InertialState& st : inertial) {
+    WriteDelta(w, st.root_velocity);
+    WriteDelta(w, st.root_offset);
+  }
+}
+
+// Placement: finite, |coordinates| within 1e9, yaw in [-pi, pi]; root velocities finite.
+bool ReadRootMotion(Reader& r, anim::RootPlacement* placement,
+                    std::vector<InertialState>* inertial, std::string* why) {
+  const bool position_ok = ReadVec3(r, &placement->position, 1e9f);
+  placement->yaw = r.F32();
+  if (!r.ok()) {
+    *why = "truncated at byte " + std::to_string(r.offset());
+    return false;
+  }
+  if (!position_ok || !(std::fabs(placement->yaw) <= 3.1416f)) {
+    *why = "placement out of range";
+    return false;
+  }
+  for (size_t i = 0; i < inertial->size(); ++i) {
+    InertialState& st = (*inertial)[i];
+    const bool ok = ReadDelta(r, &st.root_velocity) && ReadDelta(r, &st.root_offset);
+    if (!r.ok()) {
+      *why = "truncated at byte " + std::to_string(r.offset());
+      return false;
+    }
+    if (!ok) {
+      *why = "root motion of inertialization " + std::to_string(i) + " out of range";
+      return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -447,6 +499,7 @@ std::string GraphInstance::Snapshot() const {
     w.F32(q.z);
   }
   WriteInertState(w, overrides_, override_set_, inertial_);
+  WriteRootMotion(w, placement_, inertial_);
   return out;
 }
 
@@ -461,8 +514,9 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
   if (!r.Magic()) return fail("not a graph snapshot (bad magic)");
   const uint32_t version = r.U32();
   if (!r.ok()) return truncated();
-  if (version != kSnapshotVersion) {
+  if (version != kSnapshotVersion && version != kSnapshotVersionNoRootMotion) {
     return fail("version " + std::to_string(version) + " is not supported (expected " +
+                std::to_string(kSnapshotVersionNoRootMotion) + " or " +
                 std::to_string(kSnapshotVersion) + ")");
   }
   const uint64_t identity = r.U64();
@@ -590,6 +644,10 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
                       &why)) {
     return fail(why);
   }
+  // Version 3 has no root motion: the placement starts at the origin, no velocity to keep.
+  anim::RootPlacement placement;
+  for (InertialState& st : inertial) st.root_velocity = st.root_offset = anim::RootDelta{};
+  if (version >= 4 && !ReadRootMotion(r, &placement, &inertial, &why)) return fail(why);
   if (!r.at_end()) return fail("trailing bytes at " + std::to_string(r.offset()));
   // Every nested machine that an active state plays must have a state of its own.
   for (uint32_t slot = 0; slot < num_slots; ++slot) {
@@ -612,6 +670,7 @@ bool GraphInstance::Restore(std::string_view bytes, std::string* error) {
   overrides_ = std::move(overrides);
   override_set_ = std::move(override_set);
   inertial_ = std::move(inertial);
+  placement_ = placement;
   return true;
 }
 

@@ -19,7 +19,9 @@
 //     length, tau; per stored output (tick >= 0) and, when extrapolating, the target: per
 //     skeleton slot f32 translation x, y, z, rotation w, x, y, z; when decaying, per skeleton
 //     slot rotation then translation offset x0 and its velocity v0 (f32 x, y, z each)
-// Nothing may follow. Sampling cursors are not stored: they are search hints and sampling does
+//   (version 4) f32 placement x, y, z, yaw; per inertializing machine slot (same order) f32
+//     root velocity x, y, z, yaw and root velocity offset x, y, z, yaw
+// Nothing may follow. Version 3 (no root motion) is still read: placement at the origin. Sampling cursors are not stored: they are search hints and sampling does
 // not depend on them. Per-tick outputs (palette, events, reports) are not state: they are
 // recomputed by the next tick.
 #pragma once
@@ -32,7 +34,9 @@ namespace posecast::graph {
 
 // 2: vec3 parameters (z), IK target slots and chain warm starts.
 // 3: joint overrides and inertialization state.
-inline constexpr uint32_t kSnapshotVersion = 3;
+// 4: root motion: the accumulated placement and the inertializations' root velocities.
+inline constexpr uint32_t kSnapshotVersion = 4;
+inline constexpr uint32_t kSnapshotVersionNoRootMotion = 3;  // still read
 inline constexpr char kSnapshotMagic[4] = {'P', 'C', 'G', 'S'};
 
 // FNV-1a 64 over everything a snapshot's meaning depends on: tick rate, parameter names, types

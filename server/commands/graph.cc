@@ -231,6 +231,14 @@ std::string TickLine(const graph::GraphInstance& instance) {
   char hash[17];
   std::snprintf(hash, sizeof hash, "%016" PRIx64, instance.PoseHash());
   line["pose_hash"] = hash;
+  // Root motion this tick (entity frame) and the placement accumulated from the start (world):
+  // metres and radians (anim/README.md, "Root motion").
+  const anim::RootDelta& d = instance.root_motion();
+  const anim::RootPlacement& p = instance.placement();
+  line["root_motion"] = {Rounded(d.translation.x), Rounded(d.translation.y),
+                         Rounded(d.translation.z), Rounded(d.yaw)};
+  line["placement"] = {Rounded(p.position.x), Rounded(p.position.y), Rounded(p.position.z),
+                       Rounded(p.yaw)};
   return line.dump();
 }
 

@@ -66,19 +66,19 @@ RootDelta Added(const RootDelta& a, const RootDelta& b) {
 
 RootPlacement Apply(const RootPlacement& p, const RootDelta& d) {
   double x, z;
-  Rotate(p.yaw, d.translation.x, d.translation.z, &x, &z);
+  Rotate(p.yaw, d.translation.x, d.translation.z, &x, &z);  // in double
   RootPlacement r;
-  r.position = p.position + glm::vec3(static_cast<float>(x), d.translation.y, static_cast<float>(z));
-  r.yaw = static_cast<float>(WrapAngle(static_cast<double>(p.yaw) + d.yaw));
+  r.position = p.position + glm::dvec3(x, d.translation.y, z);
+  r.yaw = WrapAngle(p.yaw + d.yaw);
   return r;
 }
 
 glm::mat4 ToMatrix(const RootPlacement& p) {
-  const float c = std::cos(p.yaw), s = std::sin(p.yaw);
+  const float c = static_cast<float>(std::cos(p.yaw)), s = static_cast<float>(std::sin(p.yaw));
   glm::mat4 m(1.0f);  // columns: R_y's, then the position
   m[0] = glm::vec4(c, 0.0f, -s, 0.0f);
   m[2] = glm::vec4(s, 0.0f, c, 0.0f);
-  m[3] = glm::vec4(p.position, 1.0f);
+  m[3] = glm::vec4(glm::vec3(p.position), 1.0f);
   return m;
 }
 
@@ -116,7 +116,7 @@ RootPlacement SampleRootPlacement(const Clip& clip, int translation_track, int r
     SampleTrack(clip, clip.tracks[rotation_track], time, cursor, v);
     r = glm::quat(v[3], v[0], v[1], v[2]);
   }
-  p.position = glm::vec3(t.x, 0.0f, t.z);
+  p.position = glm::dvec3(t.x, 0.0, t.z);
   p.yaw = YawOf(r);
   return p;
 }

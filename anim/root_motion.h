@@ -25,10 +25,11 @@ RootDelta Lerp(const RootDelta& a, const RootDelta& b, float u);
 RootDelta Scaled(const RootDelta& a, float w);
 RootDelta Added(const RootDelta& a, const RootDelta& b);
 
-// A placement on the ground: position (world, metres) and yaw about +Y.
+// A placement on the ground: position (world, metres) and yaw about +Y. In double: it sums a
+// delta per tick for as long as the entity lives (in float, 10 minutes of walking drift 0.13 m).
 struct RootPlacement {
-  glm::vec3 position{0.0f};
-  float yaw = 0.0f;
+  glm::dvec3 position{0.0};
+  double yaw = 0.0;
 };
 // `delta` (in the frame of `p`) applied to `p`: position += R(yaw) * translation, yaw += dyaw
 // (wrapped to (-pi, pi]).

@@ -257,7 +257,7 @@ std::vector<uint8_t> WriteGlb(const RawCharacter& c) {
     extras["loop"] = true;
     if (clip.speed_mps > 0.0) {
       extras["speed_mps"] = clip.speed_mps;
-      extras["locomotion"] = "in_place";
+      extras["locomotion"] = "root_motion";  // the root joint moves +Z at speed_mps
       extras["forward"] = Vec({0.0, 0.0, 1.0});
       Json contacts = Json::array();
       for (const RawContact& contact : clip.contacts) {

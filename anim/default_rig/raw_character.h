@@ -50,7 +50,8 @@ struct RawChannel {
 };
 
 // A foot contact window in seconds on the clip's timeline: while it lasts the joint stays on
-// one point of the ground in world space when the character moves forward (+Z) at speed_mps.
+// one point of the ground in the clip's own space (the root joint moves forward, +Z, at
+// speed_mps).
 struct RawContact {
   std::string joint;
   double start = 0.0;

@@ -174,11 +174,11 @@ void GraphInstance::Inertialize(int slot, std::span<anim::Transform> pose) {
   std::copy(pose.begin(), pose.end(), st.out[0].begin());
 }
 
-// Root motion through an inertializing transition, on the state Inertialize just updated: on
-// the fire tick the output keeps the last tick's root velocity, and the difference from the new
-// state's velocity then decays over the transition's duration by the quintic's position weight
-// (from 1 to 0 with zero slope at both ends), so the entity's speed changes smoothly instead of
-// switching to the new state's at once. Outside a transition the state's root motion passes.
+// Root motion through an inertializing transition, following the pose's phases (Inertialize
+// has just updated them): on the fire tick the output keeps the last output's root velocity
+// (the pose is extrapolated there too); on the next the difference between that velocity and
+// the new state's starts decaying with the pose's quintic (its position weight, from 1 to 0 with
+// zero slope at both ends), so the entity's speed changes smoothly. Otherwise it passes.
 void GraphInstance::InertializeRoot(int slot, anim::RootDelta& root) {
   InertialState& st = inertial_[inertial_index_[slot]];
   const int64_t tick = next_tick_ - 1;
@@ -187,18 +187,16 @@ void GraphInstance::InertializeRoot(int slot, anim::RootDelta& root) {
     return;
   }
   const double h = graph_->dt * advance_ticks_;
-  const float inv_h = static_cast<float>(1.0 / h);
-  const anim::RootDelta velocity = anim::Scaled(root, inv_h);
-  // Inertialize has shifted its outputs: out_tick[1] is the previous output's tick.
-  const bool continuous = st.out_tick[1] >= 0 && st.out_tick[1] == tick - advance_ticks_;
+  const anim::RootDelta velocity = anim::Scaled(root, static_cast<float>(1.0 / h));
   anim::RootDelta out = velocity;
-  if (st.phase != InertialState::kIdle && st.duration > 0.0) {
-    if (st.fire_tick == tick) {
-      st.root_offset = continuous ? anim::Added(st.root_velocity, anim::Scaled(velocity, -1.0f))
-                                  : anim::RootDelta{};
+  if (st.phase == InertialState::kExtrapolating) {
+    out = st.root_velocity;
+    st.root_offset = anim::RootDelta{};
+  } else if (st.phase == InertialState::kDecaying) {
+    if (st.tau == 0.0) {
+      st.root_offset = anim::Added(st.root_velocity, anim::Scaled(velocity, -1.0f));
     }
-    const double t = static_cast<double>(tick - st.fire_tick) * graph_->dt;
-    const QuinticWeights k(st.duration, std::min(t, st.duration));
+    const QuinticWeights k(st.length, st.tau);
     out = anim::Added(velocity, anim::Scaled(st.root_offset, static_cast<float>(k.kp)));
   } else {
     st.root_offset = anim::RootDelta{};

@@ -122,17 +122,17 @@ anim::RootDelta GraphInstance::ClipRoot(int clip, double from_cycles, double to_
 // A clip's or blend space's root motion over this tick's phase step, blended with the weights
 // its poses are blended with.
 anim::RootDelta GraphInstance::StateRoot(const Motion& motion, const ActiveState& active) {
-  if (motion.kind == MotionKind::kClip) return ClipRoot(motion.clip, active.prev_phase, active.phase);
+  if (motion.kind == MotionKind::kClip)
+    return ClipRoot(motion.clip, active.prev_phase, active.phase);
   anim::RootDelta sum;
   float total = 0.0f;
   for (size_t i = 0; i < motion.samples.size(); ++i) {
     const float w = blend_weights_[i];
     if (w <= 0.0f) continue;
     const ClipDef& clip = graph_->clips[motion.samples[i].clip];
-    const anim::RootDelta d =
-        ClipRoot(motion.samples[i].clip,
-                 PhaseToClipCycles(clip, motion.marker_sync, active.prev_phase),
-                 PhaseToClipCycles(clip, motion.marker_sync, active.phase));
+    const anim::RootDelta d = ClipRoot(
+        motion.samples[i].clip, PhaseToClipCycles(clip, motion.marker_sync, active.prev_phase),
+        PhaseToClipCycles(clip, motion.marker_sync, active.phase));
     sum = anim::Added(sum, anim::Scaled(d, w));
     total += w;
   }
@@ -142,8 +142,7 @@ anim::RootDelta GraphInstance::StateRoot(const Motion& motion, const ActiveState
 void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
                                       std::span<const anim::Transform> underlay,
                                       std::span<anim::Transform> out, int scratch,
-                                      const anim::RootDelta& underlay_root,
-                                      anim::RootDelta* root) {
+                                      const anim::RootDelta& underlay_root, anim::RootDelta* root) {
   const GraphDef& g = *graph_;
   const MachineSlotDef& slot_def = g.machine_slots[slot];
   const Motion& motion = g.machines[slot_def.machine].states[active.state].motion;
@@ -157,8 +156,8 @@ void GraphInstance::EvaluateStatePose(int slot, const ActiveState& active,
       if (root != nullptr) *root = StateRoot(motion, active);
       return;
     case MotionKind::kMachine:
-      EvaluateMachinePose(slot_def.child_slot[active.state], underlay, out, scratch,
-                          underlay_root, root);
+      EvaluateMachinePose(slot_def.child_slot[active.state], underlay, out, scratch, underlay_root,
+                          root);
       return;
     case MotionKind::kBlend1D:
     case MotionKind::kBlend2D: {
@@ -278,7 +277,8 @@ void GraphInstance::EvaluatePose() {
       ComposeOverride(accumulated, layer_pose, weight, layer.mask);
       // Root motion composes like the root joint's pose (additive layers add none).
       if (has_root) {
-        const float w = layer.mask.empty() || root_slot < 0 ? weight : weight * layer.mask[root_slot];
+        const float w =
+            layer.mask.empty() || root_slot < 0 ? weight : weight * layer.mask[root_slot];
         acc_root = anim::Lerp(acc_root, layer_root, std::min(w, 1.0f));
       }
       continue;

@@ -367,24 +367,28 @@ bool ReadDelta(Reader& r, anim::RootDelta* d) {
 
 void WriteRootMotion(Writer& w, const anim::RootPlacement& placement,
                      const std::vector<InertialState>& inertial) {
-  WriteVec3(w, placement.position);
-  w.F32(placement.yaw);
+  for (int c = 0; c < 3; ++c) w.F64(placement.position[c]);
+  w.F64(placement.yaw);
   for (const InertialState& st : inertial) {
     WriteDelta(w, st.root_velocity);
     WriteDelta(w, st.root_offset);
   }
 }
 
-// Placement: finite, |coordinates| within 1e9, yaw in [-pi, pi]; root velocities finite.
-bool ReadRootMotion(Reader& r, anim::RootPlacement* placement,
-                    std::vector<InertialState>* inertial, std::string* why) {
-  const bool position_ok = ReadVec3(r, &placement->position, 1e9f);
-  placement->yaw = r.F32();
+// Placement: finite, |coordinates| within 1e12, yaw in [-pi, pi]; root velocities finite.
+bool ReadRootMotion(Reader& r, anim::RootPlacement* placement, std::vector<InertialState>* inertial,
+                    std::string* why) {
+  bool position_ok = true;
+  for (int c = 0; c < 3; ++c) {
+    placement->position[c] = r.F64();
+    position_ok = position_ok && FiniteTime(placement->position[c]);
+  }
+  placement->yaw = r.F64();
   if (!r.ok()) {
     *why = "truncated at byte " + std::to_string(r.offset());
     return false;
   }
-  if (!position_ok || !(std::fabs(placement->yaw) <= 3.1416f)) {
+  if (!position_ok || !(std::fabs(placement->yaw) <= 3.14159266)) {
     *why = "placement out of range";
     return false;
   }

@@ -19,11 +19,11 @@
 //     length, tau; per stored output (tick >= 0) and, when extrapolating, the target: per
 //     skeleton slot f32 translation x, y, z, rotation w, x, y, z; when decaying, per skeleton
 //     slot rotation then translation offset x0 and its velocity v0 (f32 x, y, z each)
-//   (version 4) f32 placement x, y, z, yaw; per inertializing machine slot (same order) f32
+//   (version 4) f64 placement x, y, z, yaw; per inertializing machine slot (same order) f32
 //     root velocity x, y, z, yaw and root velocity offset x, y, z, yaw
-// Nothing may follow. Version 3 (no root motion) is still read: placement at the origin. Sampling cursors are not stored: they are search hints and sampling does
-// not depend on them. Per-tick outputs (palette, events, reports) are not state: they are
-// recomputed by the next tick.
+// Nothing may follow. Version 3 (no root motion) is still read: placement at the origin. Sampling
+// cursors are not stored: they are search hints and sampling does not depend on them. Per-tick
+// outputs (palette, events, reports) are not state: they are recomputed by the next tick.
 #pragma once
 
 #include <cstdint>

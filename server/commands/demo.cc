@@ -72,7 +72,7 @@ int Demo(const std::string& out) {
     std::printf("  %-5s %6.3f s  %3d tracks", clip.name.c_str(), clip.duration(),
                 clip.num_tracks());
     if (speed > 0.0)
-      std::printf("  %.2f m/s in place (move the character +Z at this speed)", speed);
+      std::printf("  %.2f m/s root motion (the root joint moves +Z at this speed)", speed);
     std::printf("\n");
   }
 
@@ -86,7 +86,7 @@ int Demo(const std::string& out) {
     const double speed = ClipSpeed("walk");
     const char* joints[] = {"foot_l", "foot_r", "hand_l", "hand_r", "head"};
     std::printf(
-        "\nwalk cycle, joint positions x y z in model space (world z = model z + %.2f t):\n",
+        "\nwalk cycle, joint positions x y z in model space (the root moves +Z at %.2f m/s):\n",
         speed);
     std::printf("  %6s", "t");
     for (const char* j : joints) std::printf("  %-23s", j);

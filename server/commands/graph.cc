@@ -198,7 +198,7 @@ void ApplyInput(const InputLine& input, graph::GraphInstance& instance) {
   }
 }
 
-double Rounded(float v) { return std::round(static_cast<double>(v) * 1e6) / 1e6; }
+double Rounded(double v) { return std::round(v * 1e6) / 1e6; }
 
 std::string TickLine(const graph::GraphInstance& instance) {
   const graph::GraphDef& def = instance.graph();

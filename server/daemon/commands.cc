@@ -29,9 +29,14 @@ void ApplyEntityInput(graph::GraphInstance& instance, const Command& c) {
         instance.ClearJointOverride(c.param);
       }
       break;
-    case Command::Kind::kSetTarget:
-      instance.SetTarget(c.param, c.target, c.weight);
+    case Command::Kind::kSetTarget: {
+      // The target is in the entity's placement frame; the graph's model frame has moved on
+      // from there by the root motion accumulated so far.
+      const glm::vec4 model =
+          glm::inverse(anim::ToMatrix(instance.placement())) * glm::vec4(c.target, 1.0f);
+      instance.SetTarget(c.param, glm::vec3(model), c.weight);
       break;
+    }
     case Command::Kind::kClearTarget:
       instance.ClearTarget(c.param);
       break;

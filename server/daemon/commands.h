@@ -40,7 +40,8 @@ struct Command {
   uint32_t entity_id = 0;
   int param = -1;  // parameter, joint (overrides) or target slot
   graph::Value value;
-  // kSetJointOverride (graph::JointOverride fields) / kSetTarget (model-space target).
+  // kSetJointOverride (graph::JointOverride fields) / kSetTarget (target in the entity's
+  // placement frame: model space before root motion, which the tick thread undoes on applying).
   glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};
   glm::vec3 translation{0.0f};
   bool has_translation = false;

@@ -225,6 +225,10 @@ void Engine::WanderAll(int64_t tick) {
   for (auto& e : entities_) {
     if (!e->wander.on) continue;
     const WanderStep step = WanderAt(e->wander, *e->def, tick, options_.tick_rate_hz);
+    if (e->def->root_motion.source != graph::RootMotionDef::Source::kNone) {
+      e->instance->SetPlacement(WanderSteer(e->instance->placement(),
+                                            static_cast<double>(advance_) / options_.tick_rate_hz));
+    }
     if (step.set_speed) {
       e->instance->SetFloat(e->wander.speed_param, step.speed);
       if (input_observer_) {
@@ -254,7 +258,10 @@ void Engine::EvaluateOne(void* self_ptr, int index) {
   Entity& e = *self.entities_[static_cast<size_t>(index)];
   e.instance->Advance(self.advance_);
   const uint32_t tick = static_cast<uint32_t>(self.tick_);
-  e.model = e.placement_matrix * MeshWorld(e.rig->rig->skeleton, e.instance->local_pose());
+  // The configured placement, then the root motion the graph has accumulated (the character
+  // travels), then the mesh node.
+  e.model = e.placement_matrix * anim::ToMatrix(e.instance->placement()) *
+            MeshWorld(e.rig->rig->skeleton, e.instance->local_pose());
   e.history->Record(tick, e.model, e.instance->palette());
 }
 

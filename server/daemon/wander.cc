@@ -1,6 +1,7 @@
 #include "server/daemon/wander.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace posecast::daemon {
 
@@ -58,6 +59,21 @@ WanderStep WanderAt(const Wander& w, const graph::GraphDef& def, int64_t tick, i
   step.fire_wave =
       w.wave_param >= 0 && (tick + static_cast<int64_t>(w.seed % 1000)) % (7 * rate) == 0;
   return step;
+}
+
+anim::RootPlacement WanderSteer(const anim::RootPlacement& placement, double seconds) {
+  const double x = placement.position.x, z = placement.position.z;
+  if (x * x + z * z <= double{kWanderRadius} * kWanderRadius) return placement;
+  // Facing for yaw y is R_y(y) * +Z = (sin y, 0, cos y); the origin lies along (-x, -z).
+  constexpr double kPi = 3.14159265358979323846;
+  const double error = std::remainder(std::atan2(-x, -z) - placement.yaw, 2.0 * kPi);
+  constexpr double kOnCourse = 0.05;  // radians: heading back, no need to turn
+  if (std::fabs(error) <= kOnCourse) return placement;
+  const double step = std::min(std::fabs(error), kWanderTurnRate * seconds);
+  anim::RootPlacement turned = placement;
+  turned.yaw = std::remainder(placement.yaw + std::copysign(step, error), 2.0 * kPi);
+  if (turned.yaw <= -kPi) turned.yaw += 2.0 * kPi;
+  return turned;
 }
 
 }  // namespace posecast::daemon

@@ -62,7 +62,24 @@ TEST(DefaultRigClips, RestPoseSkinsToTheBindMesh) {
   std::printf("H = %.6f m, rest-pose skinning error %.3g m\n", h, worst);
 }
 
-// First and last keys give the same pose (world joint positions and morph weights).
+// Walk and run's root joint moves +Z at speed_mps (root motion): a cycle ends one period's
+// distance ahead. 0 for idle and wave.
+// Only the root's subtree travels (the mesh node does not).
+glm::vec3 CycleAdvance(const anim::Clip& clip, double seconds, int slot) {
+  const anim::Skeleton& s = DefaultRig().skeleton;
+  int root = -1;
+  for (int i = 0; i < s.num_slots(); ++i) {
+    if (s.names[static_cast<size_t>(i)] == "root") root = i;
+  }
+  int a = slot;
+  while (a >= 0 && a != root) a = s.parents[static_cast<size_t>(a)];
+  if (a < 0 || (clip.name != "walk" && clip.name != "run")) return glm::vec3(0.0f);
+  const double speed = Extras(clip.name).value("speed_mps", 0.0);
+  return glm::vec3(0.0f, 0.0f, static_cast<float>(speed * seconds));
+}
+
+// First and last keys give the same pose (joint positions relative to the root's forward
+// motion, and morph weights).
 TEST(DefaultRigClips, LoopWithoutAJump) {
   const double h = RestSize();
   for (const anim::Clip& clip : DefaultRig().clips) {
@@ -71,8 +88,9 @@ TEST(DefaultRigClips, LoopWithoutAJump) {
     end.Evaluate(clip, clip.end_time);
     double worst = 0.0;
     for (int slot = 0; slot < DefaultRig().skeleton.num_slots(); ++slot) {
-      worst = std::max(worst, static_cast<double>(
-                                  glm::length(start.Position(slot) - end.Position(slot))));
+      worst = std::max(worst, static_cast<double>(glm::length(
+                                  start.Position(slot) + CycleAdvance(clip, clip.duration(), slot) -
+                                  end.Position(slot))));
     }
     EXPECT_LE(worst, 1e-5 * h) << clip.name;
     for (size_t k = 0; k < start.morph_weights().size(); ++k) {
@@ -85,23 +103,25 @@ TEST(DefaultRigClips, LoopWithoutAJump) {
     after.Evaluate(clip, clip.start_time + dt);
     double seam = 0.0;
     for (int slot = 0; slot < DefaultRig().skeleton.num_slots(); ++slot) {
-      seam = std::max(seam, static_cast<double>(
-                                glm::length(before.Position(slot) - after.Position(slot))));
+      seam = std::max(
+          seam, static_cast<double>(glm::length(before.Position(slot) -
+                                                CycleAdvance(clip, clip.duration() - 2 * dt, slot) -
+                                                after.Position(slot))));
     }
     EXPECT_LE(seam, 0.01 * h) << clip.name;
   }
 }
 
-// Walk and run are in place: while a joint is in contact (extras.contacts: the ball of the
+// Walk and run carry root motion: while a joint is in contact (extras.contacts: the ball of the
 // foot, toe_*, for the whole contact, the ankle, foot_*, while the heel is down) it moves
-// backward at speed_mps in model space, so with the character moving forward (+Z) at that speed
-// it stays on its contact point in world space. Checked every millisecond, between keys too.
+// backward at speed_mps relative to the root, which moves forward (+Z) at that speed, so it
+// stays on its contact point in the clip's own space. Checked every millisecond, between keys.
 void ExpectFeetStayPlanted(const std::string& name) {
   const anim::import::Rig& rig = DefaultRig();
   const anim::Clip& clip = rig.clips[static_cast<size_t>(ClipIndex(rig, name))];
   const Json& extras = Extras(name);
   ASSERT_TRUE(extras.contains("speed_mps")) << name;
-  ASSERT_EQ(extras.value("locomotion", ""), "in_place");
+  ASSERT_EQ(extras.value("locomotion", ""), "root_motion");
   const double speed = extras["speed_mps"].get<double>();
   ASSERT_GT(speed, 0.5);
   ASSERT_TRUE(extras["contacts"].is_array());
@@ -117,7 +137,7 @@ void ExpectFeetStayPlanted(const std::string& name) {
     const int slot = SlotOf(rig.skeleton, joint);
     auto world = [&](double t) {
       eval.Evaluate(clip, static_cast<float>(t));
-      return glm::dvec3(eval.Position(slot)) + glm::dvec3(0.0, 0.0, speed * t);
+      return glm::dvec3(eval.Position(slot));
     };
     const glm::dvec3 anchor = world(start);
     EXPECT_LT(anchor.y, 0.1) << name << " " << joint << ": a contact is on the ground";
@@ -151,9 +171,13 @@ TEST(DefaultRigClips, RunIsFasterThanWalkAndBothMoveTheWholeBody) {
     RigEvaluator a(rig, DefaultPrimitive()), b(rig, DefaultPrimitive());
     a.Evaluate(clip, 0.0f);
     b.Evaluate(clip, 0.5f * clip.duration());
+    const int root = SlotOf(rig.skeleton, "root");
     for (const char* joint : {"foot_l", "hand_l", "hand_r"}) {
-      const int slot = SlotOf(rig.skeleton, joint);
-      EXPECT_GT(glm::length(a.Position(slot) - b.Position(slot)), 0.1f) << name << " " << joint;
+      const int slot = SlotOf(rig.skeleton, joint);  // relative to the root (it travels)
+      EXPECT_GT(glm::length((a.Position(slot) - a.Position(root)) -
+                            (b.Position(slot) - b.Position(root))),
+                0.1f)
+          << name << " " << joint;
     }
   }
 }

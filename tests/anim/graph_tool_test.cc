@@ -109,8 +109,10 @@ TEST(GraphTool, RunPrintsExactlyOneJsonLinePerTick) {
     const auto j = nlohmann::ordered_json::parse(r.lines[k]);
     std::vector<std::string> keys;
     for (const auto& [key, value] : j.items()) keys.push_back(key);
-    ASSERT_EQ(keys,
-              (std::vector<std::string>{"tick", "layers", "transitions", "events", "pose_hash"}));
+    ASSERT_EQ(keys, (std::vector<std::string>{"tick", "layers", "transitions", "events",
+                                              "pose_hash", "root_motion", "placement"}));
+    ASSERT_EQ(j["root_motion"].size(), 4u);
+    ASSERT_EQ(j["placement"].size(), 4u);
     EXPECT_EQ(j["tick"].get<size_t>(), k);
     ASSERT_EQ(j["layers"].size(), 2u);
     EXPECT_EQ(j["layers"][0]["name"], "base");

@@ -75,6 +75,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         }
       }
     }
+    const posecast::anim::RootPlacement& p = instance.placement();
+    if (!std::isfinite(p.position.x) || !std::isfinite(p.position.z) || !std::isfinite(p.yaw)) {
+      __builtin_trap();
+    }
+    if (g.root_motion.source != RootMotionDef::Source::kNone) {
+      posecast::fuzzing::Reached("root_motion");
+    }
   }
   posecast::fuzzing::Reached("ran");
   return 0;

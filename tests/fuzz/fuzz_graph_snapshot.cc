@@ -1,6 +1,7 @@
 // Fuzz target for GraphInstance::Restore (anim/graph/snapshot.h): any bytes are refused with a
 // message or restore a state that re-encodes to exactly those bytes and can be evaluated, with
-// finite palettes. Stage (fuzz_reach.h): "restored".
+// finite palettes. Stages (fuzz_reach.h): "restored"; "restored_old_version" for a version 3
+// snapshot (before root motion), which restores at the origin.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -11,6 +12,7 @@
 #include "anim/graph/default_graph.h"
 #include "anim/graph/graph_instance.h"
 #include "anim/graph/graph_rig.h"
+#include "anim/graph/snapshot.h"
 #include "tests/fuzz/fuzz_reach.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -25,7 +27,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (error.empty()) std::abort();  // a refusal always says why
     return 0;
   }
-  if (instance.Snapshot() != bytes) std::abort();  // the encoding is canonical
+  // The encoding is canonical: the current version re-encodes to exactly these bytes; an older
+  // one (version 3, no root motion) to current bytes that are canonical themselves.
+  const std::string again = instance.Snapshot();
+  if (bytes.size() >= 8 && static_cast<uint8_t>(bytes[4]) == kSnapshotVersion) {
+    if (again != bytes) std::abort();
+  } else {
+    GraphInstance current(graph);
+    if (!current.Restore(again, &error) || current.Snapshot() != again) std::abort();
+    posecast::fuzzing::Reached("restored_old_version");
+  }
   posecast::fuzzing::Reached("restored");
   instance.Advance(1);
   instance.Advance(7);

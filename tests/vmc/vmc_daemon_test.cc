@@ -327,12 +327,20 @@ params = { speed = 1.5 }
     ASSERT_GE(joints.back(), 0) << name;
   }
   // Error between two poses: joint positions and points H/10 along each joint's axes (a shell,
-  // so rotations of end joints count too).
+  // so rotations of end joints count too). Positions are taken relative to the rig's root joint:
+  // the source walks with root motion (its entity travels, issue 17), which VMC's bones do not
+  // carry, and neither entity turns.
+  const int root = JointIndex(*dst, "root");
+  ASSERT_GE(root, 0);
   auto error_of = [&](const std::vector<std::array<float, 12>>& x,
                       const std::vector<std::array<float, 12>>& y) {
     float worst = 0.0f;
+    const glm::vec3 xr = ToWorld(x[static_cast<size_t>(root)]).position;
+    const glm::vec3 yr = ToWorld(y[static_cast<size_t>(root)]).position;
     for (int j : joints) {
-      const World a = ToWorld(x[static_cast<size_t>(j)]), b = ToWorld(y[static_cast<size_t>(j)]);
+      World a = ToWorld(x[static_cast<size_t>(j)]), b = ToWorld(y[static_cast<size_t>(j)]);
+      a.position -= xr;
+      b.position -= yr;
       worst = std::max(worst, glm::length(a.position - b.position));
       for (int axis = 0; axis < 3; ++axis) {
         glm::vec3 e(0.0f);

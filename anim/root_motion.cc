@@ -13,12 +13,18 @@ struct Ground {
 };
 
 double WrapAngle(double a) {
+  if (a > -kPi && a <= kPi) return a;
   a = std::remainder(a, 2.0 * kPi);
   return a <= -kPi ? a + 2.0 * kPi : a;
 }
 
 // Rotation about +Y by yaw applied to (x, z): x' = c x + s z, z' = -s x + c z.
 void Rotate(double yaw, double x, double z, double* ox, double* oz) {
+  if (yaw == 0.0) {  // the usual case (a root that walks straight): no trigonometry
+    *ox = x;
+    *oz = z;
+    return;
+  }
   const double c = std::cos(yaw), s = std::sin(yaw);
   *ox = c * x + s * z;
   *oz = -s * x + c * z;
@@ -117,7 +123,7 @@ RootPlacement SampleRootPlacement(const Clip& clip, int translation_track, int r
     r = glm::quat(v[3], v[0], v[1], v[2]);
   }
   p.position = glm::dvec3(t.x, 0.0, t.z);
-  p.yaw = YawOf(r);
+  p.yaw = r.y == 0.0f ? 0.0 : YawOf(r);
   return p;
 }
 
@@ -160,12 +166,16 @@ bool RootMotionJob::Run() const {
       const double lo = backwards ? to_cycles : from_cycles;
       const double hi = backwards ? from_cycles : to_cycles;
       const double n0 = std::floor(lo), n1 = std::floor(hi);
-      const Ground start = SampleGround(*this, 0.0);
-      const Ground cycle = Compose(Inverse(start), SampleGround(*this, 1.0));
-      // P(f0)^-1 ∘ S ∘ C^(n1 - n0) ∘ S^-1 ∘ P(f1)
-      Ground d = Compose(Inverse(SampleGround(*this, lo - n0)), start);
-      for (double k = n0; k < n1; k += 1.0) d = Compose(d, cycle);
-      d = Compose(d, Compose(Inverse(start), SampleGround(*this, hi - n1)));
+      Ground d;
+      if (n0 == n1) {  // within one cycle (most ticks): P(f0)^-1 ∘ P(f1)
+        d = Compose(Inverse(SampleGround(*this, lo - n0)), SampleGround(*this, hi - n1));
+      } else {  // P(f0)^-1 ∘ S ∘ C^(n1 - n0) ∘ S^-1 ∘ P(f1)
+        const Ground start = SampleGround(*this, 0.0);
+        const Ground cycle = Compose(Inverse(start), SampleGround(*this, 1.0));
+        d = Compose(Inverse(SampleGround(*this, lo - n0)), start);
+        for (double k = n0; k < n1; k += 1.0) d = Compose(d, cycle);
+        d = Compose(d, Compose(Inverse(start), SampleGround(*this, hi - n1)));
+      }
       delta = backwards ? Inverse(d) : d;
       break;
     }

@@ -174,4 +174,37 @@ void GraphInstance::Inertialize(int slot, std::span<anim::Transform> pose) {
   std::copy(pose.begin(), pose.end(), st.out[0].begin());
 }
 
+// Root motion through an inertializing transition, following the pose's phases (Inertialize
+// has just updated them): on the fire tick the output keeps the last output's root velocity
+// (the pose is extrapolated there too); on the next the difference between that velocity and
+// the new state's starts decaying with the pose's quintic (its position weight, from 1 to 0 with
+// zero slope at both ends), so the entity's speed changes smoothly. Otherwise it passes.
+void GraphInstance::InertializeRoot(int slot, anim::RootDelta& root) {
+  InertialState& st = inertial_[inertial_index_[slot]];
+  const int64_t tick = next_tick_ - 1;
+  if (st.root_eval_tick == tick) {
+    root = st.root_out;
+    return;
+  }
+  const double h = graph_->dt * advance_ticks_;
+  const anim::RootDelta velocity = anim::Scaled(root, static_cast<float>(1.0 / h));
+  anim::RootDelta out = velocity;
+  if (st.phase == InertialState::kExtrapolating) {
+    out = st.root_velocity;
+    st.root_offset = anim::RootDelta{};
+  } else if (st.phase == InertialState::kDecaying) {
+    if (st.tau == 0.0) {
+      st.root_offset = anim::Added(st.root_velocity, anim::Scaled(velocity, -1.0f));
+    }
+    const QuinticWeights k(st.length, st.tau);
+    out = anim::Added(velocity, anim::Scaled(st.root_offset, static_cast<float>(k.kp)));
+  } else {
+    st.root_offset = anim::RootDelta{};
+  }
+  st.root_velocity = out;
+  root = anim::Scaled(out, static_cast<float>(h));
+  st.root_out = root;
+  st.root_eval_tick = tick;
+}
+
 }  // namespace posecast::graph

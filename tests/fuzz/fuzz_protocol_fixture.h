@@ -73,7 +73,7 @@ struct Receiver {
       BlockHeader h;
       if (!ReadBlockHeader(r, h)) return decoded;  // ReadFrame checked them: cannot happen
       if (h.encoding == Encoding::kRaw) {
-        glm::mat4 model;
+        glm::mat4 model(1.0f);  // a piece (range.first > 0) leaves it as it is
         if (DecodeRawBlock(rig.codec, h, palette, model, morphs) == WireError::kNone) {
           if (!Finite(palette) || !Finite(std::span<const glm::mat4>(&model, 1)) ||
               !Finite(morphs)) {

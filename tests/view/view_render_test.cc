@@ -89,8 +89,12 @@ TEST_F(HeadlessTest, SilhouetteBoundsMatchProjectedCpuVertices) {
   item.model = rig.model;
   item.palette = rig.palette;
   item.morph_weights = rig.morph_weights;
+  // Frame the posed vertices: the walk clip's root travels forward (root motion the daemon
+  // extracts), so the rest-pose box is not where the sampled character stands.
+  std::vector<glm::vec3> normals;
+  const std::vector<glm::vec3> skinned = CpuSkin(rig.mesh, rig.palette, rig.morph_weights, &normals);
   Bounds bounds;
-  bounds.AddBox(rig.mesh.min, rig.mesh.max, rig.model);
+  for (const glm::vec3& p : skinned) bounds.Add(glm::vec3(rig.model * glm::vec4(p, 1.0f)));
   OrbitCamera camera;
   glm::mat4 view, proj;
   camera.Frame(bounds, static_cast<float>(kWidth) / kHeight, &view, &proj);
@@ -116,8 +120,6 @@ TEST_F(HeadlessTest, SilhouetteBoundsMatchProjectedCpuVertices) {
     json_proj[i / 4][i % 4] = json["proj"][static_cast<size_t>(i)].get<float>();
   }
 
-  std::vector<glm::vec3> normals;
-  const std::vector<glm::vec3> skinned = CpuSkin(rig.mesh, rig.palette, rig.morph_weights, &normals);
   float lo_x = INFINITY, lo_y = INFINITY, hi_x = -INFINITY, hi_y = -INFINITY;
   for (const glm::vec3& p : skinned) {
     const glm::vec4 clip = json_proj * json_view * rig.model * glm::vec4(p, 1.0f);

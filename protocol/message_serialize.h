@@ -369,6 +369,32 @@ bool Serialize(S& s, PoseAnswer& m) {
                [&](std::array<float, 12>& a) { return Floats(s, a.data(), 12); });
 }
 template <class S>
+bool Serialize(S& s, HitQuery& m) {
+  using namespace detail;
+  if (!Id(s, m.request_id) || !Id(s, m.tick) || !Floats(s, m.origin.data(), 3) ||
+      !Floats(s, m.direction.data(), 3) || !FloatIn(s, m.max_distance, 0.0f, 1e9f)) {
+    return false;
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (!std::isfinite(m.origin[i]) || !std::isfinite(m.direction[i]))
+      return s.Fail(WireError::kOutOfRange);
+  }
+  const float len2 = m.direction[0] * m.direction[0] + m.direction[1] * m.direction[1] +
+                     m.direction[2] * m.direction[2];
+  if (!(len2 > 1e-12f) || !std::isfinite(len2) || !(m.max_distance > 0.0f))
+    return s.Fail(WireError::kOutOfRange);
+  return Array(s, m.entity_ids, kMaxListIds, 4, [&](uint32_t& id) { return Id(s, id); });
+}
+template <class S>
+bool Serialize(S& s, HitAnswer& m) {
+  using namespace detail;
+  uint8_t hit = m.hit ? 1 : 0;
+  if (!Id(s, m.request_id) || !Id(s, m.tick) || !s.template Uint<uint8_t>(hit, 0, 1)) return false;
+  m.hit = hit != 0;
+  return Id(s, m.entity_id) && s.template Uint<uint16_t>(m.joint, 0, kMaxJoints - 1) &&
+         FloatIn(s, m.distance, 0.0f, 1e9f) && Floats(s, m.point.data(), 3);
+}
+template <class S>
 bool Serialize(S& s, StatsRequest& m) {
   return detail::Id(s, m.request_id);
 }

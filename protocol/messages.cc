@@ -6,7 +6,7 @@ namespace posecast::protocol {
 
 bool IsKnownMessageType(uint8_t t) {
   return (t >= 1 && t <= 6) || (t >= 10 && t <= 15) || (t >= 20 && t <= 24) ||
-         (t >= 30 && t <= 33) || (t >= 40 && t <= 44) || (t >= 50 && t <= 53);
+         (t >= 30 && t <= 33) || (t >= 40 && t <= 44) || (t >= 50 && t <= 55);
 }
 
 const char* ToString(MessageType type) {
@@ -71,6 +71,10 @@ const char* ToString(MessageType type) {
       return "stats_request";
     case MessageType::kStats:
       return "stats";
+    case MessageType::kHitQuery:
+      return "hit_query";
+    case MessageType::kHitAnswer:
+      return "hit_answer";
   }
   return "unknown_message";
 }

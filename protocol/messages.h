@@ -59,6 +59,8 @@ enum class MessageType : uint8_t {
   kPoseAnswer = 51,
   kStatsRequest = 52,
   kStats = 53,
+  kHitQuery = 54,
+  kHitAnswer = 55,
 };
 bool IsKnownMessageType(uint8_t type);
 const char* ToString(MessageType type);
@@ -325,6 +327,29 @@ struct PoseAnswer {
   uint32_t tick = 0;                                        // the tick answered
   std::array<float, 12> model = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};  // 3x4 column-major
   std::vector<std::array<float, 12>> joint_world;  // 3x4 column-major, palette order
+};
+// A ray against the entities' hit capsules posed at a past tick (lag compensation): the nearest
+// hit within max_distance, among entity_ids (empty: every entity).
+struct HitQuery {
+  static constexpr MessageType kType = MessageType::kHitQuery;
+  uint32_t request_id = 0;
+  uint32_t tick = 0;  // kNewestTick: the newest
+  std::array<float, 3> origin = {0, 0, 0};     // world coordinates, metres
+  std::array<float, 3> direction = {0, 0, 1};  // not zero; any length
+  float max_distance = 1000.0f;                // (0, 1e9]
+  std::vector<uint32_t> entity_ids;            // at most kMaxListIds
+};
+struct HitAnswer {
+  static constexpr MessageType kType = MessageType::kHitAnswer;
+  uint32_t request_id = 0;
+  uint32_t tick = 0;  // the tick answered
+  bool hit = false;
+  // With hit only (zero otherwise): the entity, its joint (palette order), the distance along
+  // the ray's unit direction and the point hit, in world coordinates.
+  uint32_t entity_id = 0;
+  uint16_t joint = 0;
+  float distance = 0.0f;
+  std::array<float, 3> point = {0, 0, 0};
 };
 struct StatsRequest {
   static constexpr MessageType kType = MessageType::kStatsRequest;

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   AddSet(cl, root);
   AddFire(cl, root);
   AddPose(cl, root);
+  AddHit(cl, root);
   // `posecast help` is `posecast --help`; not listed.
   cl.Add(root, "help", "", Usage{"posecast help", "usage: posecast help"},
          [&cl] {

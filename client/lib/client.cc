@@ -544,6 +544,11 @@ bool Client::QueryPose(uint32_t entity_id, uint32_t tick, protocol::PoseAnswer* 
   return Request(q, q.request_id, answer, error);
 }
 
+bool Client::QueryHit(protocol::HitQuery query, protocol::HitAnswer* answer, std::string* error) {
+  query.request_id = next_request_++;
+  return Request(query, query.request_id, answer, error);
+}
+
 bool Client::FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes,
                         std::string* error) {
   if (const auto it = assets_.find(hash); it != assets_.end()) {

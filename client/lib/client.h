@@ -117,6 +117,8 @@ class Client {
   // model matrix and the joints' world transforms, 3x4 column-major.
   bool QueryPose(uint32_t entity_id, uint32_t tick, protocol::PoseAnswer* answer,
                  std::string* error);
+  // Hit query: the nearest hit of the query's ray at its tick (request_id is set here).
+  bool QueryHit(protocol::HitQuery query, protocol::HitAnswer* answer, std::string* error);
   // Fetches a rig asset by content hash (memory cache, then the disk cache, then the daemon in
   // chunks; verified against the hash).
   bool FetchAsset(const protocol::ContentHash& hash, std::vector<uint8_t>* bytes,

@@ -22,6 +22,7 @@ void AddWatch(CommandLine& cl, CLI::App& parent);
 void AddSet(CommandLine& cl, CLI::App& parent);
 void AddFire(CommandLine& cl, CLI::App& parent);
 void AddPose(CommandLine& cl, CLI::App& parent);
+void AddHit(CommandLine& cl, CLI::App& parent);  // hit.cc
 
 // Writes the default character's GLB to `path` (via a temporary file); false with a message on
 // stderr when it cannot. export_default.cc, also used by demo.

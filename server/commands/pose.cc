@@ -10,6 +10,7 @@
 
 #include "server/commands/commands.h"
 #include "server/commands/control.h"
+#include "server/commands/json_text.h"
 
 namespace posecast::cli {
 namespace {
@@ -27,24 +28,6 @@ std::string Matrix16(const std::array<float, 12>& m) {
     }
   }
   return out + "]";
-}
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const unsigned char c = static_cast<unsigned char>(ch);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
 }
 
 }  // namespace

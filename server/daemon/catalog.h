@@ -12,6 +12,7 @@
 
 #include "anim/graph/graph_def.h"
 #include "protocol/messages.h"
+#include "server/daemon/hit_scene.h"
 #include "server/daemon/pose_history.h"
 #include "server/daemon/rig_asset.h"
 
@@ -38,6 +39,8 @@ struct Catalog {
   std::vector<std::shared_ptr<const LoadedRig>> rigs;
   std::vector<GraphEntry> graphs;
   std::vector<CatalogEntity> entities;  // sorted by id
+  // Hit queries' posed scenes of recent ticks, for these entities (a new catalogue starts empty).
+  std::shared_ptr<HitSceneCache> hit_scenes = std::make_shared<HitSceneCache>();
   const CatalogEntity* FindEntity(uint32_t id) const;
   const LoadedRig* FindRig(std::string_view name) const;
   const LoadedRig* FindRigByHash(const protocol::ContentHash& hash) const;

@@ -1,5 +1,7 @@
 // Time sync, pose queries and statistics.
 #include <algorithm>
+#include <span>
+#include <vector>
 
 #include "server/daemon/session_handlers.h"
 
@@ -47,6 +49,71 @@ bool Pose(const MessageView& view, HandlerContext& ctx) {
   return true;
 }
 
+// The window a hit query is answered from: the history of the first entity it may hit that
+// holds any (every entity records every tick, so they agree but for ones created since).
+const WorldHistory* HitWindow(const HandlerContext& ctx, std::span<const uint32_t> only,
+                              uint32_t* oldest, uint32_t* newest) {
+  if (!only.empty()) {
+    for (uint32_t id : only) {
+      const CatalogEntity* e = ctx.catalog.FindEntity(id);
+      if (e != nullptr && e->history->Range(oldest, newest)) return e->history.get();
+    }
+    return nullptr;
+  }
+  for (const CatalogEntity& e : ctx.catalog.entities) {
+    if (e.history->Range(oldest, newest)) return e.history.get();
+  }
+  return nullptr;
+}
+
+bool Hit(const MessageView& view, HandlerContext& ctx) {
+  protocol::HitQuery q;
+  if (!ctx.Decode(view, q)) return false;
+  std::vector<uint32_t> only = q.entity_ids;
+  std::sort(only.begin(), only.end());
+  only.erase(std::unique(only.begin(), only.end()), only.end());
+  for (uint32_t id : only) {
+    if (ctx.EntityOrReply(q.request_id, id) == nullptr) return true;
+  }
+  uint32_t oldest = 0, newest = 0;
+  const WorldHistory* window = HitWindow(ctx, only, &oldest, &newest);
+  const bool any = window != nullptr;
+  protocol::HitAnswer answer;
+  answer.request_id = q.request_id;
+  answer.tick = q.tick == protocol::kNewestTick && any ? newest : q.tick;
+  if (!any || newest - answer.tick > newest - oldest ||
+      newest - answer.tick >= static_cast<uint32_t>(window->capacity())) {
+    ctx.ReplyError(q.request_id, ErrorCode::kTickUnavailable,
+                   any ? "tick " + std::to_string(answer.tick) + " not held; history holds " +
+                             std::to_string(oldest) + ".." + std::to_string(newest)
+                       : "no pose recorded yet");
+    return true;
+  }
+  const Catalog& catalog = ctx.catalog;
+  const std::shared_ptr<const PosedScene> scene = catalog.hit_scenes->At(answer.tick, [&] {
+    std::vector<HitTarget> targets;
+    targets.reserve(catalog.entities.size());
+    for (const CatalogEntity& e : catalog.entities) {
+      targets.push_back({e.id, e.history.get(), e.rig_asset->capsules});
+    }
+    return targets;
+  });
+  HitRay ray;
+  ray.origin = glm::vec3(q.origin[0], q.origin[1], q.origin[2]);
+  ray.direction = glm::normalize(glm::vec3(q.direction[0], q.direction[1], q.direction[2]));
+  ray.max_distance = q.max_distance;
+  const HitResult hit = scene->Cast(ray, only);
+  if (hit.hit) {
+    answer.hit = true;
+    answer.entity_id = hit.entity_id;
+    answer.joint = static_cast<uint16_t>(hit.joint);
+    answer.distance = hit.distance;
+    answer.point = {hit.point.x, hit.point.y, hit.point.z};
+  }
+  ctx.Reply(answer);
+  return true;
+}
+
 bool Stats(const MessageView& view, HandlerContext& ctx) {
   protocol::StatsRequest req;
   if (!ctx.Decode(view, req)) return false;
@@ -82,6 +149,8 @@ bool HandleQuery(const MessageView& view, HandlerContext& ctx) {
       return Pose(view, ctx);
     case MessageType::kStatsRequest:
       return Stats(view, ctx);
+    case MessageType::kHitQuery:
+      return Hit(view, ctx);
     default:
       return true;
   }

@@ -118,6 +118,66 @@ bool BuildSkinCodec(const anim::import::Asset& asset, const std::string& name, S
   return true;
 }
 
+std::vector<anim::Capsule> BuildSkinCapsules(const anim::import::Asset& asset) {
+  if (asset.skins.empty()) return {};
+  const anim::import::Rig& skin = asset.skins.front();
+  if (skin.mesh < 0 || skin.mesh >= static_cast<int>(asset.meshes.size())) return {};
+  const anim::Skeleton& skeleton = skin.skeleton;
+  const size_t joints = static_cast<size_t>(skeleton.num_joints());
+  // Each joint's nearest ancestor that is a joint.
+  std::vector<int> joint_of_slot(static_cast<size_t>(skeleton.num_slots()), -1);
+  for (size_t j = 0; j < joints; ++j) joint_of_slot[static_cast<size_t>(skeleton.joint_slots[j])] = static_cast<int>(j);
+  std::vector<int16_t> parents(joints, -1);
+  for (size_t j = 0; j < joints; ++j) {
+    for (int slot = skeleton.parents[static_cast<size_t>(skeleton.joint_slots[j])]; slot >= 0;
+         slot = skeleton.parents[static_cast<size_t>(slot)]) {
+      if (joint_of_slot[static_cast<size_t>(slot)] >= 0) {
+        parents[j] = static_cast<int16_t>(joint_of_slot[static_cast<size_t>(slot)]);
+        break;
+      }
+    }
+  }
+  std::vector<glm::vec3> positions;
+  std::vector<glm::u16vec4> vertex_joints;
+  std::vector<glm::vec4> vertex_weights;
+  for (const anim::import::Primitive& prim :
+       asset.meshes[static_cast<size_t>(skin.mesh)].primitives) {
+    for (size_t v = 0; v < prim.positions.size() && !prim.joints.empty(); ++v) {
+      std::vector<std::pair<float, uint32_t>> influences;
+      for (size_t set = 0; set < prim.joints.size(); ++set) {
+        for (int k = 0; k < 4; ++k) {
+          const uint32_t joint = prim.joints[set][v][static_cast<size_t>(k)];
+          const float weight = prim.weights[set][v][k];
+          if (joint < joints && weight > 0.0f) influences.emplace_back(weight, joint);
+        }
+      }
+      if (influences.empty()) continue;
+      std::sort(influences.begin(), influences.end(), [](const auto& x, const auto& y) {
+        return x.first != y.first ? x.first > y.first : x.second < y.second;
+      });
+      glm::u16vec4 ji(0);
+      glm::vec4 w(0.0f);
+      for (size_t k = 0; k < influences.size() && k < 4; ++k) {
+        ji[static_cast<int>(k)] = static_cast<uint16_t>(influences[k].second);
+        w[static_cast<int>(k)] = influences[k].first;
+      }
+      positions.push_back(prim.positions[v]);
+      vertex_joints.push_back(ji);
+      vertex_weights.push_back(w);
+    }
+  }
+  std::vector<anim::Capsule> capsules(joints);
+  anim::CapsuleJob job;
+  job.joint_parents = parents;
+  job.inverse_binds = skeleton.inverse_binds;
+  job.positions = positions;
+  job.vertex_joints = vertex_joints;
+  job.vertex_weights = vertex_weights;
+  job.capsules = capsules;
+  if (!job.Run()) return {};
+  return capsules;
+}
+
 std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std::string& source,
                                               std::string* error) {
   auto loaded = std::make_shared<LoadedRig>();
@@ -151,6 +211,7 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
   loaded->codec = std::move(built.codec);
   loaded->size_h = built.size_h;
   loaded->joint_names = std::move(built.joint_names);
+  loaded->capsules = BuildSkinCapsules(asset);
   anim::import::Rig& skin = asset.skins.front();
   if (skin.mesh >= 0 && static_cast<size_t>(skin.mesh) < asset.meshes.size()) {
     loaded->morph_names = asset.meshes[static_cast<size_t>(skin.mesh)].target_names;

@@ -9,6 +9,7 @@
 
 #include <glm/glm.hpp>
 
+#include "anim/capsule.h"
 #include "anim/graph/graph_def.h"
 #include "anim/import/gltf_import.h"
 #include "anim/transform.h"
@@ -27,6 +28,7 @@ struct LoadedRig {
   std::vector<std::string> joint_names;  // palette order
   std::vector<std::string> morph_names;  // the skinned mesh's target names (empty: unnamed)
   float size_h = 0.0f;               // world bbox diagonal of the rest-pose skinned mesh
+  std::vector<anim::Capsule> capsules;  // hit capsules per joint (palette order), bind space
   std::vector<std::string> warnings;  // the importer's, one line each (logged when loaded)
 };
 
@@ -41,6 +43,10 @@ struct SkinCodec {
 };
 bool BuildSkinCodec(const anim::import::Asset& asset, const std::string& name, SkinCodec* out,
                     std::string* error);
+
+// The hit capsules of the asset's first skin (anim::CapsuleJob over its skinned vertices, each
+// vertex's four largest influences over all its JOINTS_n/WEIGHTS_n sets); empty on failure.
+std::vector<anim::Capsule> BuildSkinCapsules(const anim::import::Asset& asset);
 
 // Loads "default" (the embedded character) or a glTF/GLB file. The first skin is used; a file
 // without a skinned mesh is refused. Returns null and sets *error (one line) on failure.

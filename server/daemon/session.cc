@@ -293,6 +293,7 @@ bool Session::Handle(const MessageView& view) {
     case MessageType::kPing:
     case MessageType::kPoseQuery:
     case MessageType::kStatsRequest:
+    case MessageType::kHitQuery:
       return HandleQuery(view, ctx);
     default:
       // Server-to-client messages (and a second hello) are out of order from a client.

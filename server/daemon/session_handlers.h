@@ -3,7 +3,7 @@
 //   handlers_control.cc    SetParameter, FireTrigger, EntityCreate/Destroy, SetJointOverride,
 //                          SetIkTarget (controllers only)
 //   handlers_stream.cc     Subscribe, Unsubscribe, FrameAck
-//   handlers_query.cc      Ping, PoseQuery, StatsRequest
+//   handlers_query.cc      Ping, PoseQuery, StatsRequest, HitQuery
 // Each decodes its message whole (or fails the session as malformed), checks it against the
 // catalogue, and answers through the Peer. They return false when the session ended.
 #pragma once

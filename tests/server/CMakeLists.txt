@@ -5,6 +5,6 @@
 posecast_add_test(server_test
   SOURCES tick_scheduler_test.cc outbox_test.cc config_test.cc engine_test.cc state_store_test.cc
           log_test.cc pose_history_test.cc reload_plan_test.cc integration_test.cc reload_test.cc
-          state_dir_test.cc limits_test.cc cli_test.cc
+          state_dir_test.cc limits_test.cc cli_test.cc hit_test.cc
   LIBS posecast_daemon posecast_client posecast_alloc_counter nlohmann_json::nlohmann_json)
 add_dependencies(server_test posecastd posecast)

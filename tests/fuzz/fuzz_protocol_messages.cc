@@ -86,6 +86,10 @@ void DecodeOne(const MessageView& view, std::span<const uint8_t> framed,
       return Check<PoseQuery>(view, framed);
     case MessageType::kPoseAnswer:
       return Check<PoseAnswer>(view, framed);
+    case MessageType::kHitQuery:
+      return Check<HitQuery>(view, framed);
+    case MessageType::kHitAnswer:
+      return Check<HitAnswer>(view, framed);
     case MessageType::kStatsRequest:
       return Check<StatsRequest>(view, framed);
     case MessageType::kStats:

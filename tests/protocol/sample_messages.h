@@ -138,6 +138,24 @@ inline std::vector<SampleMessage> AllSampleMessages() {
     a.joint_world.push_back({0, 1, 0, -1, 0, 0, 0, 0, 1, 1, 2, 3});
     out.push_back(Sample("pose_answer", a));
   }
+  {
+    HitQuery q;
+    q.request_id = 24;
+    q.tick = 990;
+    q.origin = {-5.0f, 1.65f, 0.0f};
+    q.direction = {1.0f, 0.0f, 0.0f};
+    q.entity_ids = {1, 7};
+    out.push_back(Sample("hit_query", q));
+    HitAnswer a;
+    a.request_id = 24;
+    a.tick = 990;
+    a.hit = true;
+    a.entity_id = 1;
+    a.joint = 22;
+    a.distance = 4.87f;
+    a.point = {-0.13f, 1.65f, 0.0f};
+    out.push_back(Sample("hit_answer", a));
+  }
   out.push_back(Sample("stats_request", StatsRequest{24}));
   out.push_back(Sample(
       "stats", Stats{24, 5000, 60, 3, 2, 4, 800.0f, 1900.0f, 1, 10000, 2, 0, 480000, 123456}));

@@ -272,6 +272,48 @@ void ParseEntity(Parser& p, const toml::table& table, const std::string& place,
   if (entity.id.empty()) p.Problem(place, "missing id");
 }
 
+// [rigs.NAME.capsules] JOINT = { radius = R, from = [x, y, z], to = [x, y, z] }: the joint's
+// hit capsule radius (0: none) and/or its segment ends in the joint's bind frame, in metres.
+void ParseCapsules(Parser& p, const toml::node& node, const std::string& place,
+                   std::vector<CapsuleOverride>& out) {
+  const auto* table = node.as_table();
+  if (table == nullptr) {
+    p.Problem(place, "expected a table of joint = { radius, from, to }");
+    return;
+  }
+  for (auto&& [joint_node, entry_node] : *table) {
+    const std::string at = place + "." + std::string(joint_node.str());
+    const auto* entry = entry_node.as_table();
+    if (entry == nullptr) {
+      p.Problem(at, "expected a table { radius = R, from = [x, y, z], to = [x, y, z] }");
+      continue;
+    }
+    CapsuleOverride c;
+    c.joint = std::string(joint_node.str());
+    bool from = false, to = false;
+    for (auto&& [field_node, field] : *entry) {
+      const std::string name(field_node.str());
+      const std::string where = at + "." + name;
+      double r = 0.0;
+      if (name == "radius") {
+        if (p.Number(field, where, &r)) {
+          if (!(r >= 0.0 && r <= 1000.0)) p.Problem(where, "expected metres in [0, 1000]");
+          else c.radius = static_cast<float>(r);
+        }
+      } else if (name == "from") {
+        from = p.Floats(field, where, &c.from.x, 3);
+      } else if (name == "to") {
+        to = p.Floats(field, where, &c.to.x, 3);
+      } else {
+        p.Problem(where, "unknown key (radius, from, to)");
+      }
+    }
+    if (from != to) p.Problem(at, "give both from and to, or neither");
+    c.has_ends = from && to;
+    out.push_back(std::move(c));
+  }
+}
+
 }  // namespace
 
 ConfigResult ParseConfig(std::string_view text, std::string_view label,
@@ -349,21 +391,28 @@ ConfigResult ParseConfig(std::string_view text, std::string_view label,
           p.Problem(place, "name must be 1-64 characters of [A-Za-z0-9_.-]");
           continue;
         }
-        if (name == "default") {
-          p.Problem(place, "'default' is built in and cannot be redefined");
-          continue;
-        }
         if (entry == nullptr) {
           p.Problem(place, "expected a table");
           continue;
         }
         std::string path, rig = "default";
+        std::vector<CapsuleOverride> capsules;
         for (auto&& [field_node, field] : *entry) {
           const std::string field_name(field_node.str());
           const std::string at = place + "." + field_name;
           if (field_name == "path") p.String(field, at, &path);
           else if (field_name == "rig" && key == "graphs") p.String(field, at, &rig);
+          else if (field_name == "capsules" && key == "rigs") ParseCapsules(p, field, at, capsules);
           else p.Problem(at, "unknown key");
+        }
+        // The built-in rig takes capsule overrides only.
+        if (name == "default" && (key == "graphs" || !path.empty())) {
+          p.Problem(place, "'default' is built in and cannot be redefined");
+          continue;
+        }
+        if (name == "default") {
+          config.rigs.push_back({name, "default", std::move(capsules)});
+          continue;
         }
         if (path.empty()) {
           p.Problem(place, "missing path");
@@ -371,7 +420,7 @@ ConfigResult ParseConfig(std::string_view text, std::string_view label,
         }
         const std::string resolved =
             path == "default" ? path : (base_dir / path).lexically_normal().string();
-        if (key == "rigs") config.rigs.push_back({name, resolved});
+        if (key == "rigs") config.rigs.push_back({name, resolved, std::move(capsules)});
         else config.graphs.push_back({name, resolved, rig});
       }
     } else if (key == "entities") {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "server/daemon/bindings.h"
+#include "server/daemon/rig_asset.h"
 
 namespace posecast::daemon {
 
@@ -40,8 +41,12 @@ struct Limits {
 };
 
 struct RigConfig {
+  RigConfig() = default;
+  RigConfig(std::string n, std::string p, std::vector<CapsuleOverride> c = {})
+      : name(std::move(n)), path(std::move(p)), capsules(std::move(c)) {}
   std::string name;
   std::string path;  // "default" or a glTF path (relative to the config file)
+  std::vector<CapsuleOverride> capsules;  // [rigs.NAME.capsules]: hit capsule overrides
 };
 
 struct GraphConfig {

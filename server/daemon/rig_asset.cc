@@ -178,8 +178,29 @@ std::vector<anim::Capsule> BuildSkinCapsules(const anim::import::Asset& asset) {
   return capsules;
 }
 
+bool ApplyCapsuleOverrides(const anim::Skeleton& skeleton, std::span<const CapsuleOverride> changes,
+                           const std::vector<std::string>& joint_names,
+                           std::vector<anim::Capsule>& capsules, std::string* error) {
+  for (const CapsuleOverride& c : changes) {
+    size_t j = 0;
+    while (j < joint_names.size() && joint_names[j] != c.joint) ++j;
+    if (j == joint_names.size() || j >= capsules.size()) {
+      *error = "capsules." + c.joint + ": the rig has no such joint";
+      return false;
+    }
+    if (c.has_ends) {
+      const glm::mat4 bind = glm::inverse(skeleton.inverse_binds[j]);
+      capsules[j].a = glm::vec3(bind * glm::vec4(c.from, 1.0f));
+      capsules[j].b = glm::vec3(bind * glm::vec4(c.to, 1.0f));
+    }
+    if (c.radius >= 0.0f) capsules[j].radius = c.radius;
+  }
+  return true;
+}
+
 std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std::string& source,
-                                              std::string* error) {
+                                              std::string* error,
+                                              std::span<const CapsuleOverride> capsules) {
   auto loaded = std::make_shared<LoadedRig>();
   loaded->name = name;
   loaded->source = source;
@@ -212,6 +233,11 @@ std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std
   loaded->size_h = built.size_h;
   loaded->joint_names = std::move(built.joint_names);
   loaded->capsules = BuildSkinCapsules(asset);
+  if (!ApplyCapsuleOverrides(asset.skins.front().skeleton, capsules, loaded->joint_names,
+                             loaded->capsules, error)) {
+    *error = name + ": " + *error;
+    return nullptr;
+  }
   anim::import::Rig& skin = asset.skins.front();
   if (skin.mesh >= 0 && static_cast<size_t>(skin.mesh) < asset.meshes.size()) {
     loaded->morph_names = asset.meshes[static_cast<size_t>(skin.mesh)].target_names;

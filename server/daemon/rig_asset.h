@@ -48,10 +48,24 @@ bool BuildSkinCodec(const anim::import::Asset& asset, const std::string& name, S
 // vertex's four largest influences over all its JOINTS_n/WEIGHTS_n sets); empty on failure.
 std::vector<anim::Capsule> BuildSkinCapsules(const anim::import::Asset& asset);
 
+// A config's change to one joint's derived capsule ([rigs.NAME.capsules] JOINT = {...}): the
+// radius (0: no capsule) and/or both segment ends in the joint's bind frame (metres).
+struct CapsuleOverride {
+  std::string joint;
+  float radius = -1.0f;  // < 0: keep the derived radius
+  bool has_ends = false;
+  glm::vec3 from{0.0f}, to{0.0f};
+};
+// Applies overrides to capsules (palette order); false with *error naming an unknown joint.
+bool ApplyCapsuleOverrides(const anim::Skeleton& skeleton, std::span<const CapsuleOverride> changes,
+                           const std::vector<std::string>& joint_names,
+                           std::vector<anim::Capsule>& capsules, std::string* error);
+
 // Loads "default" (the embedded character) or a glTF/GLB file. The first skin is used; a file
 // without a skinned mesh is refused. Returns null and sets *error (one line) on failure.
 std::shared_ptr<const LoadedRig> LoadRigAsset(const std::string& name, const std::string& source,
-                                              std::string* error);
+                                              std::string* error,
+                                              std::span<const CapsuleOverride> capsules = {});
 
 // world(meshNode) from a local pose (one Transform per slot); identity without a mesh slot.
 glm::mat4 MeshWorld(const anim::Skeleton& skeleton, std::span<const anim::Transform> local);

@@ -156,7 +156,11 @@ bool Server::Start() {
       config_.advertise_udp, [this] { return sessions_.size(); },
       [this](uint64_t id, const std::string& reason) { Remove(id, reason); },
       [this](const Outbox::Slot& slot) { RecordTickToWire(slot); }});
-  if (!engine_->AddRig({"default", "default"}, &error)) {
+  RigConfig default_rig{"default", "default", {}};
+  for (const RigConfig& r : config_.rigs) {
+    if (r.name == "default") default_rig = r;  // its capsule overrides
+  }
+  if (!engine_->AddRig(default_rig, &error)) {
     log_.Printf("posecastd: error rig_load rig=default problem=\"%s\"", error.c_str());
     return false;
   }

@@ -14,7 +14,9 @@
 #include <thread>
 
 #include "client/lib/client.h"
+#include "server/daemon/config.h"
 #include "server/daemon/hit_scene.h"
+#include "server/daemon/rig_asset.h"
 #include "support/process.h"
 #include "support/raw_peer.h"
 #include "tests/test_support.h"
@@ -91,6 +93,59 @@ TEST(PosedScene, GridCastEqualsBruteForce) {
   empty.Build(11, targets);
   EXPECT_FALSE(empty.complete());
   EXPECT_EQ(empty.entities(), 0u);
+}
+
+// [rigs.NAME.capsules]: a joint's radius and ends replaced, bad entries named; applied at load.
+TEST(HitCapsules, ConfigOverridesTheDerivedCapsules) {
+  const char* text = R"(
+[rigs.default.capsules]
+head = { radius = 0.2 }
+hand_l = { radius = 0.05, from = [0, 0, 0], to = [0, 0.1, 0] }
+)";
+  daemon::ConfigResult r = daemon::ParseConfig(text, "test.toml", "/base");
+  ASSERT_TRUE(r.config) << (r.problems.empty() ? "" : r.problems[0]);
+  const daemon::RigConfig* rig = nullptr;
+  for (const daemon::RigConfig& c : r.config->rigs) {
+    if (c.name == "default") rig = &c;
+  }
+  ASSERT_NE(rig, nullptr);
+  ASSERT_EQ(rig->capsules.size(), 2u);
+  std::string error;
+  const auto plain = daemon::LoadRigAsset("default", "default", &error);
+  ASSERT_NE(plain, nullptr) << error;
+  const auto changed = daemon::LoadRigAsset("default", "default", &error, rig->capsules);
+  ASSERT_NE(changed, nullptr) << error;
+  const auto index = [&](const std::string& name) {
+    size_t j = 0;
+    while (j < plain->joint_names.size() && plain->joint_names[j] != name) ++j;
+    return j;
+  };
+  const size_t head = index("head"), hand = index("hand_l");
+  ASSERT_LT(head, plain->capsules.size());
+  ASSERT_LT(hand, plain->capsules.size());
+  // Derived: every joint with vertices has one; the head's is round, about a head's size.
+  EXPECT_GT(plain->capsules[head].radius, 0.08f);
+  EXPECT_LT(plain->capsules[head].radius, 0.2f);
+  EXPECT_EQ(changed->capsules[head].radius, 0.2f);
+  EXPECT_EQ(changed->capsules[head].a, plain->capsules[head].a);
+  EXPECT_EQ(changed->capsules[hand].radius, 0.05f);
+  EXPECT_NEAR(glm::length(changed->capsules[hand].b - changed->capsules[hand].a), 0.1f, 1e-5f);
+  // An unknown joint is a load error naming it; bad values are config problems naming the key.
+  daemon::ConfigResult nose =
+      daemon::ParseConfig("[rigs.default.capsules]\nnose = { radius = 1 }\n", "t.toml", "/");
+  ASSERT_TRUE(nose.config);
+  EXPECT_EQ(daemon::LoadRigAsset("default", "default", &error, nose.config->rigs.back().capsules),
+            nullptr);
+  EXPECT_NE(error.find("capsules.nose"), std::string::npos) << error;
+  for (const char* bad :
+       {"[rigs.default.capsules]\nhead = { radius = -1 }\n",
+        "[rigs.default.capsules]\nhead = { from = [0, 0, 0] }\n",
+        "[rigs.default.capsules]\nhead = { size = 1 }\n", "[rigs.default]\npath = \"x.glb\"\n"}) {
+    daemon::ConfigResult refused = daemon::ParseConfig(bad, "t.toml", "/");
+    EXPECT_FALSE(refused.config) << bad;
+    ASSERT_FALSE(refused.problems.empty()) << bad;
+    EXPECT_NE(refused.problems[0].find("rigs.default"), std::string::npos) << refused.problems[0];
+  }
 }
 
 struct HitLine {

@@ -33,7 +33,8 @@ bool EntityRegistry::AddRig(const RigConfig& config, std::string* error) {
   for (const auto& r : rigs_) {
     if (r->name == config.name) return true;
   }
-  std::shared_ptr<const LoadedRig> rig = LoadRigAsset(config.name, config.path, error, config.capsules);
+  std::shared_ptr<const LoadedRig> rig =
+      LoadRigAsset(config.name, config.path, error, config.capsules);
   if (rig == nullptr) return false;
   for (const std::string& w : rig->warnings) {
     Log("posecastd: warn rig_import rig=%s file=%s problem=\"%s\"", rig->name.c_str(),

@@ -94,7 +94,7 @@ bool Hit(const MessageView& view, HandlerContext& ctx) {
     std::vector<HitTarget> targets;
     targets.reserve(catalog.entities.size());
     for (const CatalogEntity& e : catalog.entities) {
-      targets.push_back({e.id, e.history.get(), e.rig_asset->capsules});
+      if (e.rig_asset != nullptr) targets.push_back({e.id, e.history.get(), e.rig_asset->capsules});
     }
     return targets;
   });

@@ -26,6 +26,7 @@ void PosedScene::Build(uint32_t tick, std::span<const HitTarget> targets) {
   std::vector<glm::mat4> palette;
   glm::mat4 model(1.0f);
   for (const HitTarget& target : targets) {
+    if (target.capsules.empty()) continue;  // a rig without capsules: nothing to hit
     if (target.history == nullptr || !target.history->FindPalette(tick, palette, model) ||
         palette.size() != target.capsules.size()) {
       complete_ = false;

@@ -126,7 +126,9 @@ std::vector<anim::Capsule> BuildSkinCapsules(const anim::import::Asset& asset) {
   const size_t joints = static_cast<size_t>(skeleton.num_joints());
   // Each joint's nearest ancestor that is a joint.
   std::vector<int> joint_of_slot(static_cast<size_t>(skeleton.num_slots()), -1);
-  for (size_t j = 0; j < joints; ++j) joint_of_slot[static_cast<size_t>(skeleton.joint_slots[j])] = static_cast<int>(j);
+  for (size_t j = 0; j < joints; ++j) {
+    joint_of_slot[static_cast<size_t>(skeleton.joint_slots[j])] = static_cast<int>(j);
+  }
   std::vector<int16_t> parents(joints, -1);
   for (size_t j = 0; j < joints; ++j) {
     for (int slot = skeleton.parents[static_cast<size_t>(skeleton.joint_slots[j])]; slot >= 0;

@@ -18,6 +18,14 @@ option(POSECAST_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitiz
 set(POSECAST_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "Folder with shared test assets (assets/, hid/)")
 
+# Asio's configuration, the same in every translation unit that includes it (an ODR matter:
+# its inline allocation functions are configured by macros). ASIO_NO_DEPRECATED is not used:
+# websocketpp needs Asio's deprecated names. ASIO_DISABLE_STD_ALIGNED_ALLOC: Asio decides
+# between aligned_alloc/free and operator new/delete by whether libstdc++'s config was seen
+# before its own, i.e. by include order; mixed, a handler allocated in one file was freed by
+# another's code (ASan: alloc-dealloc-mismatch in the web server at -O1).
+set(POSECAST_ASIO_DEFINITIONS ASIO_STANDALONE ASIO_DISABLE_STD_ALIGNED_ALLOC)
+
 if(POSECAST_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)

@@ -14,11 +14,7 @@ posecast_defaults(posecast_daemon)
 # Debian's libasio-dev is header-only without a CMake config.
 find_path(POSECAST_ASIO_INCLUDE_DIR asio.hpp REQUIRED)
 target_include_directories(posecast_daemon SYSTEM PUBLIC "${POSECAST_ASIO_INCLUDE_DIR}")
-# No ASIO_NO_DEPRECATED: websocketpp (server/web) needs Asio's deprecated names, and every
-# translation unit of one program must see Asio configured alike (with it here and not there,
-# inline handler allocation and deallocation came from different configurations: ASan's
-# alloc-dealloc-mismatch at -O1).
-target_compile_definitions(posecast_daemon PUBLIC ASIO_STANDALONE)
+target_compile_definitions(posecast_daemon PUBLIC ${POSECAST_ASIO_DEFINITIONS})
 target_link_libraries(posecast_daemon
   PUBLIC posecast_rig_asset posecast::anim posecast_graph posecast_protocol posecast_anim_import
          posecast_default_rig posecast_input posecast_vmc Threads::Threads

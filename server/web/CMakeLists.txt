@@ -1,6 +1,6 @@
 # posecast_web: HTTP + WebSocket transport for browsers (websocketpp on standalone Asio).
 # websocketpp (Debian libwebsocketpp-dev) is header-only; it uses Asio names that
-# ASIO_NO_DEPRECATED hides, so this library defines only ASIO_STANDALONE, privately.
+# ASIO_NO_DEPRECATED hides; it takes Asio's configuration from POSECAST_ASIO_DEFINITIONS.
 find_path(POSECAST_WEBSOCKETPP_INCLUDE_DIR websocketpp/server.hpp)
 find_path(POSECAST_WEB_ASIO_INCLUDE_DIR asio.hpp)
 if(NOT POSECAST_WEBSOCKETPP_INCLUDE_DIR OR NOT POSECAST_WEB_ASIO_INCLUDE_DIR)
@@ -16,7 +16,7 @@ posecast_defaults(posecast_web)
 set_target_properties(posecast_web PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
 target_include_directories(posecast_web SYSTEM PRIVATE "${POSECAST_WEBSOCKETPP_INCLUDE_DIR}"
                                                        "${POSECAST_WEB_ASIO_INCLUDE_DIR}")
-target_compile_definitions(posecast_web PRIVATE ASIO_STANDALONE
+target_compile_definitions(posecast_web PRIVATE ${POSECAST_ASIO_DEFINITIONS}
     POSECAST_WEB_DEFAULT_ROOT="${PROJECT_SOURCE_DIR}/client/web")
 target_link_libraries(posecast_web PRIVATE Threads::Threads)
 if(TARGET posecastd)

@@ -14,7 +14,7 @@ posecast_defaults(posecast_soak_ws)
 set_target_properties(posecast_soak_ws PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
 target_include_directories(posecast_soak_ws SYSTEM PRIVATE "${POSECAST_SOAK_WEBSOCKETPP_DIR}"
                                                            "${POSECAST_WEB_ASIO_INCLUDE_DIR}")
-target_compile_definitions(posecast_soak_ws PRIVATE ASIO_STANDALONE)
+target_compile_definitions(posecast_soak_ws PRIVATE ${POSECAST_ASIO_DEFINITIONS})
 target_link_libraries(posecast_soak_ws PRIVATE Threads::Threads)
 
 add_executable(soak_load soak_load.cc)

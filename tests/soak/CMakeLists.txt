@@ -35,6 +35,8 @@ if(Python3_Interpreter_FOUND)
                    --posecastd "$<TARGET_FILE:posecastd>" --load "$<TARGET_FILE:soak_load>"
                    --shared "${POSECAST_SHARED_DIR}" ${sanitized}
                    --out "${CMAKE_CURRENT_BINARY_DIR}/soak_smoke.json")
-  # 77: the shared Fox asset is missing outside CI (skipped, not passed).
-  set_tests_properties(soak_smoke PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  # 77: the shared Fox asset is missing outside CI (skipped, not passed). RUN_SERIAL: it loads
+  # both cores on purpose; beside it, the lossy-link latency tests measured the soak, not the
+  # link (CI: p99 279 ms through a 50 +- 30 ms link that gives 79 ms alone).
+  set_tests_properties(soak_smoke PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()

@@ -330,6 +330,7 @@ void Engine::RunTick(int64_t tick, int advance) {
   quantise_.Add(quantised - streams_begin);
   if (n_subscribers > 0) pool_.Run(n_subscribers, &Engine::EncodeOne, this);
   encode_.Add(clock_.NowNs() - quantised);
+  if (n_subscribers > 0) CountBlockCache();
   SendTally sum;
   for (int i = 0; i < n_subscribers; ++i) {
     const SendTally& t = tallies_[static_cast<size_t>(i)];
@@ -362,6 +363,21 @@ void Engine::RunTick(int64_t tick, int advance) {
   current_tick_.store(static_cast<uint32_t>(tick), std::memory_order_release);
   counters_.ticks.fetch_add(1, std::memory_order_relaxed);
   if (on_frames_ && n_subscribers > 0) on_frames_();
+}
+
+void Engine::CountBlockCache() {
+  uint64_t hits = 0, misses = 0;
+  for (const auto& e : entities_) {
+    EntityStream* stream = e->stream.load(std::memory_order_acquire);
+    if (stream == nullptr) continue;
+    const protocol::BlockCache& cache = stream->source.cache();
+    hits += cache.hits() - stream->hits_counted;
+    misses += cache.misses() - stream->misses_counted;
+    stream->hits_counted = cache.hits();
+    stream->misses_counted = cache.misses();
+  }
+  if (hits != 0) counters_.block_cache_hits.fetch_add(hits, std::memory_order_relaxed);
+  if (misses != 0) counters_.block_cache_misses.fetch_add(misses, std::memory_order_relaxed);
 }
 
 void Engine::StartClock() {

@@ -51,6 +51,7 @@ struct EngineCounters {
   std::atomic<uint64_t> keyframes{0};
   std::atomic<uint64_t> encode_errors{0};
   std::atomic<uint64_t> quantised{0};  // poses quantised for the stream
+  std::atomic<uint64_t> block_cache_hits{0}, block_cache_misses{0};  // compact blocks shared / coded
   std::atomic<uint64_t> commands{0};
   std::atomic<uint64_t> events_sent{0};
   std::atomic<uint64_t> events_dropped{0};     // a client's event queue was full
@@ -162,6 +163,8 @@ class Engine {
   Entity* FindLive(uint32_t id) const;
   Subscriber* FindSubscriber(uint64_t session_id);
   void WanderAll(int64_t tick);
+  // Adds what the entities' block caches did this tick to the metrics (after the encode pass).
+  void CountBlockCache();
   static void EvaluateOne(void* self, int index);
   static void PrepareOne(void* self, int index);
   static constexpr int kQuantiseBatch = 16;

@@ -49,6 +49,7 @@ struct EntityStream {
   protocol::StreamSource source;
   std::vector<glm::mat4> scratch;
   SpinLock cache_lock;
+  uint64_t hits_counted = 0, misses_counted = 0;  // of source.cache(), in the metrics already
 };
 
 struct Entity {

@@ -426,6 +426,8 @@ std::string Server::MetricsText() {
       << "posecast_frame_bytes_total{transport=\"tcp\"} " << c.bytes_tcp.load() << "\n"
       << "posecast_frame_bytes_total{transport=\"udp\"} " << c.bytes_udp.load() << "\n";
   metric("posecast_poses_quantised_total", "counter", "Poses quantised for the stream (only entities somebody streams compact).", c.quantised.load());
+  metric("posecast_block_cache_hits_total", "counter", "Compact blocks copied from an entity's block cache (another receiver had the same baselines this tick).", c.block_cache_hits.load());
+  metric("posecast_block_cache_misses_total", "counter", "Compact blocks coded (no receiver before had the same baselines this tick).", c.block_cache_misses.load());
   metric("posecast_bytes_written_total", "counter", "Bytes written to TCP sockets.", counters_.bytes_written.load());
   metric("posecast_frames_sent_total", "counter", "Frames queued to subscribers.", c.frames_sent.load());
   metric("posecast_frames_dropped_total", "counter", "Queued frames overwritten because a client was slow.", c.frames_dropped.load());

@@ -780,6 +780,8 @@ int main(int argc, char** argv) {
         {"frames_sent", delta("posecast_frames_sent_total")},
         {"frames_dropped", delta("posecast_frames_dropped_total")},
         {"keyframes", delta("posecast_keyframes_total")},
+        {"block_cache_hits", delta("posecast_block_cache_hits_total")},
+        {"block_cache_misses", delta("posecast_block_cache_misses_total")},
         {"entities", end_value("posecast_entities")},
         {"subscriptions", end_value("posecast_subscriptions")}};
     if (daemon_cpu_start >= 0 && daemon_cpu_end >= 0) {

@@ -132,6 +132,14 @@ bool BaselineTracker::Newest(uint32_t& a, bool& has_b, uint32_t& b) const {
   return has_a;
 }
 
+bool BaselineTracker::Acknowledged(uint32_t tick) const {
+  for (int i = 0; i < count_; ++i) {
+    const int slot = (head_ - 1 - i + kWindow) % kWindow;
+    if (ticks_[slot] == tick) return acked_[slot] && usable_[slot];
+  }
+  return false;
+}
+
 void BaselineTracker::Reset() {
   count_ = 0;
   head_ = 0;

@@ -48,4 +48,21 @@ WireError BlockCache::Write(const RigCodec& rig, uint32_t entity_id, const Quant
   return WireError::kNone;
 }
 
+bool BlockCache::SharedKey(uint32_t tick, const BaselineTracker& acked, uint32_t oldest_a,
+                           BlockKey& key) {
+  bool found = false;
+  Lock();
+  for (const Entry& entry : entries_) {
+    const BlockKey& k = entry.key;
+    if (!entry.valid || k.tick != tick || !k.has_a) continue;
+    if (static_cast<int32_t>(k.a - oldest_a) < 0) continue;
+    if (found && static_cast<int32_t>(k.a - key.a) <= 0) continue;
+    if (!acked.Acknowledged(k.a) || (k.has_b && !acked.Acknowledged(k.b))) continue;
+    key = k;
+    found = true;
+  }
+  Unlock();
+  return found;
+}
+
 }  // namespace posecast::protocol

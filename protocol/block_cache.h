@@ -51,6 +51,11 @@ class BlockCache {
                   Baselines baselines, const BlockKey& key, std::span<uint8_t> out,
                   size_t& written);
 
+  // A key of `tick` the cache holds whose baselines the receiver behind `acked` has
+  // acknowledged, a no older than `oldest_a` (the newest such a): coding against it costs this
+  // receiver nothing. False when none (keyframe keys never qualify).
+  bool SharedKey(uint32_t tick, const BaselineTracker& acked, uint32_t oldest_a, BlockKey& key);
+
   // Read them only while no thread writes (after the tick's encode pass).
   uint64_t hits() const { return hits_; }
   uint64_t misses() const { return misses_; }

@@ -178,6 +178,8 @@ class BaselineTracker {
   bool OnAck(uint32_t tick);
   // Newest acknowledged usable tick (a) and the next older one (b); false when none.
   bool Newest(uint32_t& a, bool& has_b, uint32_t& b) const;
+  // True when `tick` is among the last kWindow sent, acknowledged and usable.
+  bool Acknowledged(uint32_t tick) const;
   void Reset();
 
  private:

@@ -134,6 +134,19 @@ SentAs StreamSender::Send(StreamSource& source, Encoding encoding, FrameSink& si
     uint32_t a = 0, b = 0;
     bool has_b = false;
     if (tracker_.Newest(a, has_b, b)) {
+      // Another receiver's block of this tick, against baselines this one acknowledged too and
+      // not much older than its newest, is coded already: take it (receivers whose acks arrive
+      // a tick apart would otherwise each cost a coding).
+      BlockKey shared;
+      if (source.cache().SharedKey(tick, tracker_, a - kShareAge, shared)) {
+        const QuantizedPose* sa = source.Find(shared.a);
+        const QuantizedPose* sb = shared.has_b ? source.Find(shared.b) : nullptr;
+        if (sa != nullptr && (sb != nullptr) == shared.has_b) {
+          a = shared.a;
+          has_b = shared.has_b;
+          b = shared.b;
+        }
+      }
       w.baselines.a = source.Find(a);
       w.baselines.b = has_b && w.baselines.a != nullptr ? source.Find(b) : nullptr;
     }

@@ -96,9 +96,14 @@ class StreamSender {
   // The receiver changed (another stream): it holds none of our baselines.
   void Reset() { tracker_.Reset(); }
   // Writes `source`'s pose of its current tick into `sink`: compact against the newest two
-  // acknowledged ticks the source still holds (a keyframe when none), raw when `encoding` asks
+  // acknowledged ticks the source still holds (or baselines at most kShareAge older that another
+  // receiver's block of this tick uses already; a keyframe when none), raw when `encoding` asks
   // for it or the compact pose does not exist.
   SentAs Send(StreamSource& source, Encoding encoding, FrameSink& sink);
+
+  // How much older than the newest acknowledged tick a baseline may be when another receiver's
+  // block of this tick already uses it.
+  static constexpr uint32_t kShareAge = 2;
 
  private:
   BaselineTracker tracker_;

@@ -251,31 +251,7 @@ uint32_t ReverseLow(uint32_t v, int bits) {
 
 }  // namespace
 
-bool BitWriter::Bits(uint32_t value, int bits) {
-  if (error_ != WireError::kNone) return false;
-  if (bits == 0) return true;
-  if (bit_pos_ + static_cast<size_t>(bits) > out_.size() * 8) {
-    error_ = WireError::kBufferFull;
-    return false;
-  }
-  // Whole byte-aligned chunks instead of single bits; a byte is cleared when first touched.
-  uint64_t v = static_cast<uint64_t>(value) & ((uint64_t{1} << bits) - 1u);
-  int left = bits;
-  while (left > 0) {
-    const size_t byte = bit_pos_ >> 3;
-    const int shift = static_cast<int>(bit_pos_ & 7);
-    const int take = std::min(8 - shift, left);
-    const uint32_t kept = shift == 0 ? 0u : out_[byte];
-    out_[byte] =
-        static_cast<uint8_t>(kept | ((static_cast<uint32_t>(v) & ((1u << take) - 1u)) << shift));
-    v >>= take;
-    left -= take;
-    bit_pos_ += static_cast<size_t>(take);
-  }
-  return true;
-}
-
-bool BitWriter::Gamma(uint32_t value) {
+bool BitWriter::GammaAny(uint32_t value) {
   if (value == 0) {
     error_ = WireError::kOutOfRange;
     return false;
@@ -287,36 +263,38 @@ bool BitWriter::Gamma(uint32_t value) {
 }
 
 size_t BitWriter::Finish() {
-  const size_t bytes = (bit_pos_ + 7) / 8;
-  return bytes;
+  const size_t tail = static_cast<size_t>((fill_ + 7) / 8);
+  for (size_t k = 0; k < tail; ++k) out_[bytes_ + k] = static_cast<uint8_t>(acc_ >> (8 * k));
+  return bytes_ + tail;
+}
+
+uint64_t BitReader::Peek() const {
+  const size_t byte = bit_pos_ >> 3;
+  uint64_t word = 0;
+  const size_t n = std::min<size_t>(8, in_.size() - std::min(in_.size(), byte));
+  for (size_t k = 0; k < n; ++k) word |= static_cast<uint64_t>(in_[byte + k]) << (8 * k);
+  return word >> (bit_pos_ & 7);
 }
 
 bool BitReader::Bits(uint32_t& value, int bits) {
   if (error_ != WireError::kNone) return false;
   if (bit_pos_ + static_cast<size_t>(bits) > in_.size() * 8) return Fail(WireError::kTruncated);
-  uint64_t v = 0;
-  int got = 0;
-  while (got < bits) {
-    const int shift = static_cast<int>(bit_pos_ & 7);
-    const int take = std::min(8 - shift, bits - got);
-    const uint32_t chunk =
-        (static_cast<uint32_t>(in_[bit_pos_ >> 3]) >> shift) & ((1u << take) - 1u);
-    v |= static_cast<uint64_t>(chunk) << got;
-    got += take;
-    bit_pos_ += static_cast<size_t>(take);
-  }
-  value = static_cast<uint32_t>(v);
+  value = static_cast<uint32_t>(Peek() & ((uint64_t{1} << bits) - 1u));
+  bit_pos_ += static_cast<size_t>(bits);
   return true;
 }
 
 bool BitReader::Gamma(uint32_t& value, int max_log2) {
-  int zeros = 0;
-  uint32_t bit = 0;
-  for (;;) {
-    if (!Bits(bit, 1)) return false;
-    if (bit == 1) break;
-    if (++zeros > max_log2) return Fail(WireError::kOutOfRange);
-  }
+  if (error_ != WireError::kNone) return false;
+  // As if read bit by bit: zero number max_log2 + 1 is out of range, running out of bits before
+  // a one (or before that zero) is truncation.
+  const size_t left = in_.size() * 8 - bit_pos_;
+  const int limit = max_log2 + 1;  // <= 32
+  const int window = static_cast<int>(std::min<size_t>(left, static_cast<size_t>(limit)));
+  const uint64_t head = window == 0 ? 0 : Peek() & ((uint64_t{1} << window) - 1u);
+  if (head == 0) return Fail(window == limit ? WireError::kOutOfRange : WireError::kTruncated);
+  const int zeros = std::countr_zero(head);
+  bit_pos_ += static_cast<size_t>(zeros) + 1;
   if (zeros == 0) {
     value = 1;
     return true;

@@ -176,23 +176,69 @@ class ByteReader {
   WireError error_ = WireError::kNone;
 };
 
+namespace detail {
+struct GammaCode {
+  uint32_t code = 0;  // in stream order, least significant bit first
+  int bits = 0;
+};
+// Elias-gamma codes of 1..63, the ones the compact coder writes most.
+inline constexpr std::array<GammaCode, 64> kGammaTable = [] {
+  std::array<GammaCode, 64> table{};
+  for (uint32_t v = 1; v < table.size(); ++v) {
+    int n = 0;
+    while ((v >> (n + 1)) != 0) ++n;
+    uint32_t top_first = 0;  // v's n + 1 bits reversed
+    for (int b = 0; b <= n; ++b) top_first |= ((v >> b) & 1u) << (n - b);
+    table[v] = {top_first << n, 2 * n + 1};
+  }
+  return table;
+}();
+}  // namespace detail
+
 // Bit-packed payloads (compact palette blocks, PROTOCOL.md §7.4): bits fill each byte from its
 // least significant bit up; a value of n bits is written least significant bit first.
 class BitWriter {
  public:
   explicit BitWriter(std::span<uint8_t> out) : out_(out) {}
   // Writes the low `bits` bits of value (bits <= 32).
-  bool Bits(uint32_t value, int bits);
+  bool Bits(uint32_t value, int bits) {
+    if (error_ != WireError::kNone) return false;
+    if (bits_written() + static_cast<size_t>(bits) > out_.size() * 8) {
+      error_ = WireError::kBufferFull;
+      return false;
+    }
+    // Bits gather in a 64-bit word and leave it 32 at a time (the hot path of the compact coder:
+    // no per-byte loop); what has not left yet is written by Finish.
+    acc_ |= (static_cast<uint64_t>(value) & ((uint64_t{1} << bits) - 1u)) << fill_;
+    fill_ += bits;
+    if (fill_ >= 32) {
+      // In range: the capacity check above covers these 32 bits.
+      for (int k = 0; k < 4; ++k)
+        out_[bytes_ + static_cast<size_t>(k)] = static_cast<uint8_t>(acc_ >> (8 * k));
+      bytes_ += 4;
+      acc_ >>= 32;
+      fill_ -= 32;
+    }
+    return true;
+  }
   // Elias-gamma code of value >= 1: floor(log2 v) zeros, then v's bits from the top one down.
-  bool Gamma(uint32_t value);
-  // Pads to a byte boundary with zero bits; returns bytes used.
+  bool Gamma(uint32_t value) {
+    if (value != 0 && value < detail::kGammaTable.size()) {
+      return Bits(detail::kGammaTable[value].code, detail::kGammaTable[value].bits);
+    }
+    return GammaAny(value);
+  }
+  // Pads to a byte boundary with zero bits; returns bytes used. Writing may go on after it.
   size_t Finish();
   WireError error() const { return error_; }
-  size_t bits_written() const { return bit_pos_; }
+  size_t bits_written() const { return bytes_ * 8 + static_cast<size_t>(fill_); }
 
  private:
+  bool GammaAny(uint32_t value);
   std::span<uint8_t> out_;
-  size_t bit_pos_ = 0;
+  size_t bytes_ = 0;  // whole bytes stored in out_
+  uint64_t acc_ = 0;  // the next fill_ bits, least significant first
+  int fill_ = 0;      // < 32 between calls
   WireError error_ = WireError::kNone;
 };
 
@@ -200,7 +246,7 @@ class BitReader {
  public:
   explicit BitReader(std::span<const uint8_t> in) : in_(in) {}
   bool Bits(uint32_t& value, int bits);
-  // Gamma codes longer than max_bits_log2 leading zeros are rejected (kOutOfRange).
+  // Gamma codes longer than max_log2 (<= 31) leading zeros are rejected (kOutOfRange).
   bool Gamma(uint32_t& value, int max_log2);
   // True when only zero padding (fewer than 8 bits) remains; sets kBadPadding or
   // kTrailingBytes otherwise.
@@ -212,6 +258,8 @@ class BitReader {
   WireError error() const { return error_; }
 
  private:
+  // The next 57 bits or more from bit_pos_ on (zeros past the end), without consuming them.
+  uint64_t Peek() const;
   std::span<const uint8_t> in_;
   size_t bit_pos_ = 0;
   WireError error_ = WireError::kNone;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <random>
 #include <vector>
@@ -208,6 +209,58 @@ TEST(StreamReceiver, PiecesCompleteInAnyOrderOnceAndDuplicatesAndUnknownEntities
   }
   EXPECT_EQ(completed, (std::map<uint32_t, int>{{10, 1}, {11, 1}, {12, 1}}));
   EXPECT_GT(unknown, 0);  // entity 99's blocks, skipped by their length
+}
+
+TEST(StreamSender, AReceiverWhoseAcksAreFresherSharesTheBlockAnotherCodedThisTick) {
+  const SyntheticRig rig = MakeSyntheticRig();
+  Motion motion{rig, {}, {}};
+  StreamSource source(rig.codec, 7);
+  std::vector<glm::mat4> scratch(static_cast<size_t>(rig.num_joints())), rebuilt(scratch.size());
+  std::vector<uint8_t> buffer(64 * 1024);
+  // Receiver 0's acks reach the sender one tick after they were sent, receiver 1's three ticks
+  // after; 1 is sent to first, so 0 (whose acknowledgements include 1's baselines) finds the
+  // block against them coded already.
+  struct Peer {
+    StreamSender sender;
+    StreamReceiver receiver;
+    uint32_t lag = 0;
+    std::vector<std::pair<uint32_t, uint32_t>> in_flight;  // (arrives at tick, acked tick)
+    int decoded = 0;
+  };
+  std::array<Peer, 2> peers;
+  peers[0].lag = 1;
+  peers[1].lag = 3;
+  for (Peer& p : peers) p.receiver.Add(7, rig.codec);
+  uint64_t misses_before = 0;
+  for (uint32_t tick = 100; tick < 160; ++tick) {
+    if (tick == 110) misses_before = source.cache().misses();
+    source.Begin(motion.At(tick));
+    ASSERT_TRUE(source.Quantize(scratch));
+    ASSERT_TRUE(ReconstructPalette(rig.codec, *source.compact(), rebuilt, scratch));
+    for (int order : {1, 0}) {
+      Peer& p = peers[static_cast<size_t>(order)];
+      std::erase_if(p.in_flight, [&](const auto& a) {
+        if (a.first > tick) return false;
+        p.sender.OnAck(a.second);
+        return true;
+      });
+      TcpFrameSink sink(buffer, tick);
+      const SentAs sent = p.sender.Send(source, Encoding::kCompact, sink);
+      ASSERT_TRUE(sent == SentAs::kCompact || sent == SentAs::kKeyframe);
+      for (const auto& body : Bodies(buffer, sink.Finish(), false)) {
+        ASSERT_TRUE(p.receiver.AcceptFrame(body, body.size(), [&](const ReceivedPose& pose) {
+          ++p.decoded;
+          ExpectSamePalette(pose.palette, rebuilt);
+        }));
+        for (const FrameAckEntry& a : p.receiver.acks())
+          p.in_flight.push_back({tick + p.lag, a.tick});
+      }
+    }
+  }
+  EXPECT_EQ(peers[0].decoded, 60);
+  EXPECT_EQ(peers[1].decoded, 60);
+  // Once both have acknowledgements, one coding per tick serves both.
+  EXPECT_EQ(source.cache().misses() - misses_before, 50u);
 }
 
 TEST(StreamSender, APoseThatCannotBeQuantisedGoesRawAndIsNeverABaseline) {

@@ -399,14 +399,41 @@ size_t UdpTransport::SendBatch(const UdpEndpoint& to, std::span<const std::span<
 }
 
 void UdpTransport::Receive() {
-  socket_.async_receive_from(asio::buffer(buffer_), from_, [this](std::error_code ec, size_t n) {
+  socket_.async_wait(asio::socket_base::wait_read, [this](std::error_code ec) {
     if (ec == asio::error::operation_aborted || !socket_.is_open()) return;
-    if (!ec) {
-      const int64_t now = now_ ? now_() : 0;
-      core_.OnDatagram(from_, std::span<const uint8_t>(buffer_.data(), n), now, *this);
-    }
+    if (!ec) Drain();
     Receive();
   });
+}
+
+void UdpTransport::Drain() {
+  std::array<mmsghdr, kReceiveBatch> messages{};
+  std::array<iovec, kReceiveBatch> parts{};
+  // Bounded, so that a flood cannot keep the I/O thread from its other work.
+  for (int round = 0; round < 16; ++round) {
+    for (size_t i = 0; i < kReceiveBatch; ++i) {
+      parts[i].iov_base = buffers_[i].data();
+      parts[i].iov_len = buffers_[i].size();
+      messages[i].msg_hdr = msghdr{};
+      messages[i].msg_hdr.msg_name = from_[i].data();
+      messages[i].msg_hdr.msg_namelen = static_cast<socklen_t>(from_[i].capacity());
+      messages[i].msg_hdr.msg_iov = &parts[i];
+      messages[i].msg_hdr.msg_iovlen = 1;
+    }
+    int n = 0;
+    do {
+      n = ::recvmmsg(socket_.native_handle(), messages.data(), kReceiveBatch, MSG_DONTWAIT,
+                     nullptr);
+    } while (n < 0 && errno == EINTR);
+    if (n <= 0) return;  // empty (EAGAIN) or an error the next wait reports
+    const int64_t now = now_ ? now_() : 0;
+    for (size_t i = 0; i < static_cast<size_t>(n); ++i) {
+      from_[i].resize(messages[i].msg_hdr.msg_namelen);
+      core_.OnDatagram(from_[i], std::span<const uint8_t>(buffers_[i].data(), messages[i].msg_len),
+                       now, *this);
+    }
+    if (static_cast<size_t>(n) < kReceiveBatch) return;
+  }
 }
 
 }  // namespace posecast::daemon

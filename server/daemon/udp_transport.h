@@ -157,12 +157,17 @@ class UdpTransport final : public DatagramSink {
 
  private:
   void Receive();
+  // Reads what the socket holds, kReceiveBatch datagrams per recvmmsg(2): a tick's
+  // acknowledgements from every viewer cost a few system calls, not one each.
+  void Drain();
 
+  static constexpr size_t kReceiveBatch = 32;
+  static constexpr size_t kReceiveBytes = 2048;  // larger datagrams arrive truncated: malformed
   asio::ip::udp::socket socket_;
   UdpCore core_;
   uint16_t port_ = 0;
-  std::array<uint8_t, 2048> buffer_{};
-  UdpEndpoint from_;
+  std::array<std::array<uint8_t, kReceiveBytes>, kReceiveBatch> buffers_{};
+  std::array<UdpEndpoint, kReceiveBatch> from_{};
   std::function<int64_t()> now_;
 };
 

@@ -14,7 +14,7 @@
 
 namespace posecast::protocol {
 
-inline constexpr uint16_t kProtocolVersion = 2;
+inline constexpr uint16_t kProtocolVersion = 3;
 inline constexpr size_t kMaxMessageBytes = 1u << 20;  // type byte + payload, hard limit
 inline constexpr size_t kMessageHeaderBytes = 5;      // u32 length + u8 type
 inline constexpr size_t kMaxNameBytes = 64;

@@ -5,9 +5,18 @@
 #include <cmath>
 #include <cstring>
 
+#include "protocol/compact_coding.h"
+#include "protocol/model_codec.h"
+
 namespace posecast::protocol {
 
 namespace {
+
+using compact::Predict;
+using compact::PredictionAges;
+using compact::ReadFloatBits;
+using compact::SameBits;
+using compact::WriteFloatBits;
 
 constexpr uint8_t kFlagCompact = 0x01;
 constexpr uint8_t kFlagPiece = 0x02;
@@ -43,35 +52,6 @@ glm::mat4 FromAffine(const float in[12]) {
     for (int r = 0; r < 3; ++r) m[c][r] = in[c * 3 + r];
   }
   return m;
-}
-
-// Rounded division with floor semantics: round(num / den) with ties towards +infinity, den > 0.
-int64_t RoundDiv(int64_t num, int64_t den) {
-  const int64_t n2 = 2 * num + den;
-  const int64_t d2 = 2 * den;
-  int64_t q = n2 / d2;
-  if ((n2 % d2 != 0) && ((n2 < 0) != (d2 < 0))) --q;
-  return q;
-}
-
-// Ages of a block's baselines. When gap_b divides age_a (the steady state: consecutive acked
-// ticks), the rounded division is exact and becomes one multiplication.
-struct PredictionAges {
-  uint32_t age_a = 0;
-  uint32_t gap_b = 0;
-  int64_t multiplier = 0;  // age_a / gap_b when exact, else 0
-
-  PredictionAges(uint32_t age, uint32_t gap) : age_a(age), gap_b(gap) {
-    if (gap != 0 && age % gap == 0) multiplier = age / gap;
-  }
-};
-
-// Prediction for one integer component (PROTOCOL.md §7.4).
-int64_t Predict(int32_t a, const int32_t* b, const PredictionAges& ages) {
-  if (b == nullptr) return a;
-  const int64_t slope = static_cast<int64_t>(a) - *b;
-  if (ages.multiplier != 0) return static_cast<int64_t>(a) + slope * ages.multiplier;
-  return static_cast<int64_t>(a) + RoundDiv(slope * static_cast<int64_t>(ages.age_a), ages.gap_b);
 }
 
 struct JointPrediction {
@@ -172,49 +152,6 @@ bool ReadGroup(BitReader& r, int64_t out[3]) {
 // the group's own code (PROTOCOL.md §7.4).
 constexpr uint32_t kRotationEscape = 34;
 
-int GammaBits(uint64_t v) { return 2 * (std::bit_width(v) - 1) + 1; }
-
-// Exp-Golomb order k: gamma((z >> k) + 1), then the low k bits of z.
-bool WriteExpGolomb(BitWriter& w, uint32_t z, int k) {
-  const uint32_t high = (z >> k) + 1;  // callers ensure no overflow (see BestOrder)
-  return w.Gamma(high) && w.Bits(z & ((1u << k) - 1u), k);
-}
-
-bool ReadExpGolomb(BitReader& r, int k, uint32_t& z) {
-  uint32_t high = 0;
-  if (!r.Gamma(high, 31)) return false;
-  const uint64_t top = static_cast<uint64_t>(high - 1) << k;
-  if (top > 0xFFFFFFFFull) return r.Fail(WireError::kOutOfRange);
-  uint32_t low = 0;
-  if (!r.Bits(low, k)) return false;
-  z = static_cast<uint32_t>(top) | low;
-  return true;
-}
-
-// Order k (0..31) with the fewest bits for three values; -1 when all are zero.
-int BestOrder(const uint32_t z[3]) {
-  if ((z[0] | z[1] | z[2]) == 0) return -1;
-  int best = -1;
-  int best_bits = 0;
-  // From k = bit_width(max) on every high part is 1 and the cost only grows with k, so larger
-  // orders never win: the search is exact over [0, bit_width(max)].
-  const int last = std::min(31, static_cast<int>(std::bit_width(std::max({z[0], z[1], z[2]}))));
-  for (int k = 0; k <= last; ++k) {
-    int bits = GammaBits(static_cast<uint64_t>(k) + 2);
-    bool fits = true;
-    for (int c = 0; c < 3; ++c) {
-      const uint64_t high = (static_cast<uint64_t>(z[c]) >> k) + 1;
-      if (high > 0xFFFFFFFFull) fits = false;
-      bits += k + GammaBits(high);
-    }
-    if (fits && (best < 0 || bits < best_bits)) {
-      best = k;
-      best_bits = bits;
-    }
-  }
-  return best;
-}
-
 bool Apply(const int64_t pred[3], const int64_t res[3], int32_t limit, int32_t out[3]) {
   for (int k = 0; k < 3; ++k) {
     const int64_t v = pred[k] + res[k];
@@ -223,19 +160,6 @@ bool Apply(const int64_t pred[3], const int64_t res[3], int32_t limit, int32_t o
   }
   return true;
 }
-
-bool WriteFloatBits(BitWriter& w, float f) { return w.Bits(std::bit_cast<uint32_t>(f), 32); }
-
-bool ReadFloatBits(BitReader& r, float& f) {
-  uint32_t u = 0;
-  if (!r.Bits(u, 32)) return false;
-  const float v = std::bit_cast<float>(u);
-  if (!std::isfinite(v)) return r.Fail(WireError::kNotFinite);
-  f = v;
-  return true;
-}
-
-bool SameBits(float a, float b) { return std::bit_cast<uint32_t>(a) == std::bit_cast<uint32_t>(b); }
 
 // Writes header fields before the payload; returns bytes or 0 when `out` is too small.
 size_t WriteHeader(std::span<uint8_t> out, uint32_t entity_id, uint8_t flags, JointRange range,
@@ -317,14 +241,8 @@ WireError WriteCompactBlock(const RigCodec& rig, uint32_t entity_id, const Quant
   BitWriter w(out.subspan(header + kPayloadLengthReserve));
   if (range.first == 0) {
     const bool have_a = base.a != nullptr;
-    bool model_changed = !have_a;
-    for (int k = 0; k < 12 && !model_changed; ++k) {
-      model_changed = !SameBits(current.model[k], base.a->model[k]);
-    }
-    if (have_a) w.Bits(model_changed ? 1 : 0, 1);
-    if (model_changed) {
-      for (float f : current.model) WriteFloatBits(w, f);
-    }
+    WriteModel(w, current.model, have_a ? base.a->model : nullptr,
+               base.b != nullptr ? base.b->model : nullptr, PredictionAges(age_a, gap_b));
     for (size_t k = 0; k < current.morph_weights.size(); ++k) {
       const bool changed = !have_a || !SameBits(current.morph_weights[k], base.a->morph_weights[k]);
       if (have_a) w.Bits(changed ? 1 : 0, 1);
@@ -362,9 +280,7 @@ WireError WriteCompactBlock(const RigCodec& rig, uint32_t entity_id, const Quant
       w.Gamma(kRotationEscape);
       w.Bits(q.rotation_index, 2);
     }
-    const int order = BestOrder(z);
-    w.Gamma(static_cast<uint32_t>(order + 2));
-    for (int c = 0; c < 3 && order >= 0; ++c) WriteExpGolomb(w, z[c], order);
+    compact::WriteOrderGroup(w, z);
     WriteGroup(w, trans);
     if (scale_present) WriteGroup(w, scale);
   }
@@ -484,14 +400,10 @@ WireError DecodeCompactBlock(const RigCodec& rig, const BlockHeader& h, uint32_t
   }
   BitReader r(h.payload);
   if (range.first == 0) {
-    uint32_t changed = 1;
-    if (base.a != nullptr && !r.Bits(changed, 1)) return r.error();
-    for (int k = 0; k < 12; ++k) {
-      if (changed != 0) {
-        if (!ReadFloatBits(r, out.model[k])) return r.error();
-      } else {
-        out.model[k] = base.a->model[k];
-      }
+    if (!ReadModel(r, base.a != nullptr ? base.a->model : nullptr,
+                   base.b != nullptr ? base.b->model : nullptr, PredictionAges(h.age_a, h.gap_b),
+                   out.model)) {
+      return r.error();
     }
     for (size_t k = 0; k < out.morph_weights.size(); ++k) {
       uint32_t c = 1;
@@ -528,11 +440,7 @@ WireError DecodeCompactBlock(const RigCodec& rig, const BlockHeader& h, uint32_t
         if (!r.Gamma(code, 5)) return r.error();
       }
       if (code > 33) return WireError::kOutOfRange;
-      for (int c = 0; c < 3 && code > 1; ++c) {
-        uint32_t z = 0;
-        if (!ReadExpGolomb(r, static_cast<int>(code) - 2, z)) return r.error();
-        rot[c] = UnZigZag(z);
-      }
+      if (!compact::ReadOrderValues(r, code, rot)) return r.error();
       if (!ReadGroup(r, trans)) return r.error();
       if (scale_present != 0 && !ReadGroup(r, scale)) return r.error();
       if (same_index && rot[0] == 0 && rot[1] == 0 && rot[2] == 0 && trans[0] == 0 &&

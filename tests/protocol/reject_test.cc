@@ -4,12 +4,14 @@
 
 #include <bit>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <random>
 
 #include "protocol/datagram.h"
 #include "protocol/frame.h"
 #include "protocol/message_serialize.h"
+#include "protocol/model_codec.h"
 #include "protocol/palette_codec.h"
 #include "tests/protocol/synthetic_rig.h"
 
@@ -430,11 +432,71 @@ TEST(Reject, R26_NonFiniteInBlock) {
   EXPECT_EQ(f.DecodePayload(payload), WireError::kNotFinite);
 }
 
+// A compact block against one baseline (the fixture's pose as tick 99) whose model field is
+// `model_bits`: changed, predicted, four groups; every joint unchanged.
+WireError DecodeModelAgainstA(BlockFixture& f, const std::function<void(BitWriter&)>& model_bits) {
+  QuantizedPose a = f.pose;
+  a.tick = 99;
+  std::vector<uint8_t> payload(256);
+  BitWriter w(payload);
+  model_bits(w);
+  w.Bits(0, 1);  // scale_present
+  for (int j = 0; j < f.rig.num_joints(); ++j) w.Bits(0, 1);
+  payload.resize(w.Finish());
+  Bytes b;
+  b.u8(1).u8(0x05).u8(1).u8(static_cast<uint8_t>(payload.size())).raw(payload);
+  ByteReader r(b.b);
+  BlockHeader h;
+  if (!ReadBlockHeader(r, h)) return r.error();
+  QuantizedPose out;
+  out.Resize(f.rig.codec);
+  return DecodeCompactBlock(f.rig.codec, h, 100, {&a, nullptr}, out);
+}
+
+TEST(Reject, R32_PredictedModelKeyInvalidOrUnchanged) {
+  BlockFixture f;
+  // a's model is the identity: key 1 is 0.0f (key 0), so its residual is the decoded key.
+  auto with_key1 = [](uint32_t zigzag) {
+    return [zigzag](BitWriter& w) {
+      w.Bits(1, 1);
+      w.Bits(1, 1);
+      w.Gamma(33);  // order 31
+      for (int c = 0; c < 3; ++c) compact::WriteExpGolomb(w, c == 1 ? zigzag : 0u, 31);
+      for (int g = 1; g < 4; ++g) w.Gamma(1);
+    };
+  };
+  EXPECT_EQ(DecodeModelAgainstA(f, with_key1(ZigZag(1))), WireError::kNone);
+  EXPECT_EQ(DecodeModelAgainstA(f, with_key1(ZigZag(0x7F800000))), WireError::kNotFinite);
+  EXPECT_EQ(DecodeModelAgainstA(f, with_key1(ZigZag(0x7FC00001))), WireError::kNotFinite);
+  // Key 0 is 1.0f: a residual of 2^31 - 1 takes it beyond int32.
+  EXPECT_EQ(DecodeModelAgainstA(f,
+                                [](BitWriter& w) {
+                                  w.Bits(1, 1);
+                                  w.Bits(1, 1);
+                                  w.Gamma(33);
+                                  compact::WriteExpGolomb(w, ZigZag(INT32_MAX), 31);
+                                  compact::WriteExpGolomb(w, 0, 31);
+                                  compact::WriteExpGolomb(w, 0, 31);
+                                  for (int g = 1; g < 4; ++g) w.Gamma(1);
+                                }),
+            WireError::kOutOfRange);
+  // "Changed" with every residual zero: the model is a's, which has one encoding (bit 0).
+  EXPECT_EQ(DecodeModelAgainstA(f,
+                                [](BitWriter& w) {
+                                  w.Bits(1, 1);
+                                  w.Bits(1, 1);
+                                  for (int g = 0; g < 4; ++g) w.Gamma(1);
+                                }),
+            WireError::kOutOfRange);
+  EXPECT_EQ(DecodeModelAgainstA(f, [](BitWriter& w) { w.Bits(0, 1); }), WireError::kNone);
+}
+
 // A sealed frame_ack datagram carrying `acks` acknowledgements.
 std::vector<uint8_t> SealedFrameAck(int acks, uint16_t sequence = 7) {
   DatagramFrameAck a;
   for (int i = 0; i < 16; ++i) a.cookie[i] = static_cast<uint8_t>(i * 17);
-  for (int i = 0; i < acks; ++i) a.acks.push_back({static_cast<uint32_t>(i + 1), 1000u + static_cast<uint32_t>(i)});
+  for (int i = 0; i < acks; ++i)
+    a.acks.push_back({static_cast<uint32_t>(i + 1), 1000u + static_cast<uint32_t>(i)});
   std::vector<uint8_t> d(kMaxDatagramBytes);
   const size_t n = WriteFrameAck(a, std::span<uint8_t>(d).subspan(kDatagramHeaderBytes));
   d.resize(kDatagramHeaderBytes + n);
@@ -466,7 +528,7 @@ TEST(Reject, R28_DatagramProtocolIdOrVersion) {
   ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kBadMagic);
   d[0] = 'P';
-  d[2] = 1;  // version 1 had no checksum
+  d[2] = 1;                               // version 1 had no checksum
   ASSERT_TRUE(StampDatagramChecksum(d));  // only the changed field is wrong
   EXPECT_EQ(ReadDatagram(d, h, payload), WireError::kUnsupportedVersion);
 }
@@ -487,7 +549,8 @@ TEST(Reject, R29_DatagramUnknownType) {
 // The checksum of PROTOCOL.md §8's test vector, computed outside this code (Python's
 // zlib.crc32 over b"posecast" + the datagram without its checksum field).
 TEST(Reject, R31_DatagramChecksumMatchesTheSpecVector) {
-  std::vector<uint8_t> d = {0x50, 0x43, 2, 4, 0, 0, 0, 0, 0x34, 0x12, 0x02, 0x01, 0xD0, 0xC0, 0xB0, 0xA0};
+  std::vector<uint8_t> d = {0x50, 0x43, 2,    4,    0,    0,    0,    0,
+                            0x34, 0x12, 0x02, 0x01, 0xD0, 0xC0, 0xB0, 0xA0};
   for (uint8_t i = 0; i < 16; ++i) d.push_back(i);
   d.push_back(0);
   d.push_back(0);
@@ -550,7 +613,8 @@ TEST(Reject, R31_RandomByteDamageIsRefused) {
   std::span<const uint8_t> payload;
   int damaged = 0, accepted = 0;
   for (int round = 0; round < 20000; ++round) {
-    std::vector<uint8_t> d = SealedFrameAck(static_cast<int>(next() % 65), static_cast<uint16_t>(round));
+    std::vector<uint8_t> d =
+        SealedFrameAck(static_cast<int>(next() % 65), static_cast<uint16_t>(round));
     const std::vector<uint8_t> good = d;
     const int bytes = 1 + static_cast<int>(next() % 3);
     for (int k = 0; k < bytes; ++k) d[next() % d.size()] = static_cast<uint8_t>(next());

@@ -1,6 +1,8 @@
 // Frame bodies (PROTOCOL.md §6) and the compact palette decoder (§7), ported from
-// protocol/palette_codec.cc. Integers stay exact: predictions are at most ~2^47, well inside a
-// double's 2^53.
+// protocol/palette_codec.cc and model_codec.cc. Integers stay exact: a prediction's product
+// (A − B) · age_a is below 2^32 · 2^16 = 2^48 (the model's keys span int32, joints' integers
+// less), and RoundDiv's 2x + d below 2^50, inside a double's 2^53; the floored quotient is exact
+// because the distance 1 / (2d) to the next integer is many ulps of a quotient below 2^49 / d.
 import { Reader, WireError } from './protocol.js';
 
 const kMaxRotationInt = 2 ** 24;
@@ -54,6 +56,49 @@ const unZigZag = (z) => (z % 2 === 0 ? z / 2 : -(z + 1) / 2);
 const bitWidth = (v) => (v === 0 ? 0 : Math.floor(Math.log2(v)) + 1);
 
 function roundDiv(x, d) { return Math.floor((2 * x + d) / (2 * d)); }
+
+// Ordered integer key of a float32's bits (§7.4): bits when the sign is 0, else
+// −1 − (bits & 0x7fffffff). A bijection onto int32; −0 is −1.
+const keyF32 = new Float32Array(1);
+const keyU32 = new Uint32Array(keyF32.buffer);
+function modelKey(f) {
+  keyF32[0] = f;
+  const bits = keyU32[0];
+  return bits < 0x80000000 ? bits : -1 - (bits - 0x80000000);
+}
+function floatFromKey(key) {
+  keyU32[0] = key >= 0 ? key : 0x80000000 + (-1 - key);
+  return keyF32[0];
+}
+const sameBits = (x, y) => modelKey(x) === modelKey(y);
+
+// The model field (§7.4 item 1) into out.model (12 numbers holding float32 values).
+function readModel(r, h, a, b, out) {
+  const changed = a ? r.bits(1) : 1;
+  if (!changed) { for (let k = 0; k < 12; ++k) out.model[k] = a.model[k]; return; }
+  const predicted = a ? r.bits(1) : 0;
+  if (!predicted) {
+    for (let k = 0; k < 12; ++k) out.model[k] = r.float();
+  } else {
+    for (let g = 0; g < 4; ++g) {
+      const code = r.gamma(5);
+      if (code > 33) throw new WireError('out_of_range');
+      for (let c = 0; c < 3; ++c) {
+        const k = 3 * g + c;
+        const residual = code > 1 ? unZigZag(r.expGolomb(code - 2)) : 0;
+        const A = modelKey(a.model[k]);
+        const pred = b ? A + roundDiv((A - modelKey(b.model[k])) * h.ageA, h.gapB) : A;
+        const key = pred + residual;
+        if (key < -(2 ** 31) || key > 2 ** 31 - 1) throw new WireError('out_of_range');
+        const f = floatFromKey(key);
+        if (!Number.isFinite(f)) throw new WireError('not_finite');
+        out.model[k] = f;
+      }
+    }
+  }
+  // "changed" means bitwise different from a's: an unchanged model has one encoding.
+  if (a && out.model.every((v, k) => sameBits(v, a.model[k]))) throw new WireError('out_of_range');
+}
 
 function readGroup(r) {
   if (r.bits(1) === 0) return [0, 0, 0];
@@ -109,8 +154,7 @@ export function decodeCompact(rig, h, tick, a, b, out) {
   if (h.baselines < 1) a = null;
   if (h.baselines < 2) b = null;
   const r = new BitReader(h.payload);
-  const changedModel = a ? r.bits(1) : 1;
-  for (let k = 0; k < 12; ++k) out.model[k] = changedModel ? r.float() : a.model[k];
+  readModel(r, h, a, b, out);
   for (let k = 0; k < rig.morphs; ++k) {
     const c = a ? r.bits(1) : 1;
     out.morph[k] = c ? r.float() : a.morph[k];

@@ -1,4 +1,4 @@
-// Wire protocol version 2 (protocol/PROTOCOL.md): little-endian readers/writers and the messages
+// Wire protocol version 3 (protocol/PROTOCOL.md): little-endian readers/writers and the messages
 // the browser client uses. Over WebSocket each binary message is one protocol message: the type
 // byte then the payload (the TCP u32 length prefix is not sent).
 
@@ -77,7 +77,7 @@ export const Type = {
 };
 
 export function hello(role, token, name) {
-  return new Writer(Type.Hello).u16(2).u16(2).u8(role).string(token).string(name).done();
+  return new Writer(Type.Hello).u16(3).u16(3).u8(role).string(token).string(name).done();
 }
 export function entityListRequest(id, afterId = 0) {
   return new Writer(Type.EntityListRequest).u32(id).u32(afterId).done();

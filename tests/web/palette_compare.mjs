@@ -73,7 +73,7 @@ export function comparePalettes(geo, a, b) {
       if (e / bound > ratio) { ratio = e / bound; joint = j; }
     }
   }
-  return { ratio, joint, modelEqual: a.model.every((v, k) => v === b.model[k]) };
+  return { ratio, joint, modelEqual: a.model.every((v, k) => Object.is(v, b.model[k])) };
 }
 
 // Copies `frame` with joint j's matrix moved so that its largest world error is `times` the

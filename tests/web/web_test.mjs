@@ -153,7 +153,10 @@ async function run() {
   for (const f of rawHistory) for (const e of f.entities) e.bound = geometries.has(e.id) ? frameBound(geometries.get(e.id), e.model) : NaN;
   const comparison = await compact.evaluate(async (rawFrames) => {
     const { skinVertices } = await import('./render.js');
-    const results = { ticks: 0, maxRatio: 0, modelsEqual: true, maxAbs: 0 };
+    // modelMoves: compared ticks whose model differs from the entity's previous one (root
+    // motion: the compact stream codes a travelling model, PROTOCOL.md §7.4).
+    const results = { ticks: 0, maxRatio: 0, modelsEqual: true, maxAbs: 0, modelMoves: 0 };
+    const lastModel = new Map();
     for (const rf of rawFrames) {
       const cf = posecast.history.get(rf.tick);
       if (!cf) continue;
@@ -161,7 +164,10 @@ async function run() {
         const ce = cf.entities.find((e) => e.id === re.id);
         if (!ce) continue;
         const glb = posecast.entities.get(re.id).rig.mesh;
-        if (re.model.some((v, k) => v !== ce.model[k])) results.modelsEqual = false;
+        if (re.model.some((v, k) => !Object.is(v, ce.model[k]))) results.modelsEqual = false;
+        const last = lastModel.get(re.id);
+        if (last && last.some((v, k) => !Object.is(v, re.model[k]))) results.modelMoves++;
+        lastModel.set(re.id, re.model);
         const morph = [];
         for (const p of glb.primitives) {
           const a = skinVertices(p, new Float64Array(re.palette), re.model, morph);
@@ -182,6 +188,8 @@ async function run() {
   console.log(`palette comparison: raw ${span(rawHistory.map((f) => f.tick))}, compact ${span(compactTicks)}: ${JSON.stringify(comparison)}`);
   check(comparison.ticks >= 10, `compact and raw pages share ${comparison.ticks} ticks`);
   check(comparison.modelsEqual, 'model matrices are exact in compact frames');
+  check(comparison.modelMoves >= comparison.ticks / 2,
+        `the model matrix travels in ${comparison.modelMoves} of ${comparison.ticks} compared ticks`);
   // 1.001: float32 rounding of the skinning itself on top of the bound.
   check(comparison.maxRatio <= 1.001, `skinned-vertex error / (1e-4 H) = ${comparison.maxRatio.toFixed(3)} <= 1`);
   check(comparison.maxAbs > 0, 'compact palettes are a different path than raw (not bitwise identical)');
@@ -191,7 +199,8 @@ async function run() {
   const probeFrames = await runProbe(5);
   const pageFrames = await compact.evaluate((wanted) => wanted.map(([id, tick]) => posecast.palette(id, tick)),
                                             probeFrames.map((f) => [f.entity, f.tick]));
-  const cpp = { ticks: 0, maxRatio: 0, worstJoint: -1, modelsEqual: true, sizesEqual: true };
+  const cpp = { ticks: 0, maxRatio: 0, worstJoint: -1, modelsEqual: true, sizesEqual: true, modelMoves: 0 };
+  const lastProbeModel = new Map();
   let sample = null;
   probeFrames.forEach((cf, i) => {
     const pf = pageFrames[i];
@@ -203,6 +212,9 @@ async function run() {
     }
     const r = comparePalettes(geo, cf, pf);
     if (!r.modelEqual) cpp.modelsEqual = false;
+    const last = lastProbeModel.get(cf.entity);
+    if (last && last.some((v, k) => !Object.is(v, cf.model[k]))) cpp.modelMoves++;
+    lastProbeModel.set(cf.entity, cf.model);
     if (r.ratio > cpp.maxRatio) { cpp.maxRatio = r.ratio; cpp.worstJoint = r.joint; }
     cpp.ticks++;
     sample ??= { geo, cf, pf };
@@ -212,6 +224,7 @@ async function run() {
   check(cpp.ticks >= 30, `the page and the C++ client decoded ${cpp.ticks} common compact ticks`);
   check(cpp.sizesEqual, 'palettes have one matrix per rig joint on both sides');
   check(cpp.modelsEqual, 'model matrices equal the C++ client\'s exactly');
+  check(cpp.modelMoves >= cpp.ticks / 2, `the model matrix travels in ${cpp.modelMoves} of ${cpp.ticks} ticks compared with the C++ client`);
   check(cpp.maxRatio <= 1, `per-matrix world error page vs C++ / (1e-4 H) = ${cpp.maxRatio.toExponential(2)} <= 1`);
   // The comparator itself: a palette moved past the bound on one joint is caught, one moved
   // within it is not.

@@ -43,6 +43,10 @@ if(NOT POSECAST_FUZZ)
   target_include_directories(fuzz_replay PRIVATE "${CMAKE_CURRENT_BINARY_DIR}")
   list(REMOVE_DUPLICATES POSECAST_FUZZ_LIBS)
   target_link_libraries(fuzz_replay PRIVATE ${POSECAST_FUZZ_LIBS})
+  # Seeds for the protocol targets' predicted model matrix (make_protocol_seeds.cc), on demand.
+  add_executable(make_protocol_seeds EXCLUDE_FROM_ALL make_protocol_seeds.cc)
+  posecast_defaults(make_protocol_seeds)
+  target_link_libraries(make_protocol_seeds PRIVATE posecast_protocol)
   foreach(name ${names})
     set(corpus "${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name}")
     add_test(NAME ${name}_corpus

@@ -1,14 +1,17 @@
-// Shared by the protocol fuzz targets and their seed generator: a fixed rig (the synthetic
-// test rig) and the baseline poses a receiver holds (ticks 1000..1003), so fuzzed compact blocks
-// can reach every decoding path.
+// Shared by the protocol fuzz targets and their seed generator (make_protocol_seeds.cc): a fixed
+// rig (the synthetic test rig) and the baseline poses a receiver holds (ticks 1000..1003, with a
+// travelling model matrix, ModelAt), so fuzzed compact blocks can reach every decoding path.
 // What a receiver would show must be finite: a raw block that decodes, and a compact block that
 // decodes and whose palette ReconstructPalette accepts (it refuses, by returning false, the
 // non-finite matrices extreme in-range integers from a hostile sender can produce). Stages
-// (fuzz_reach.h): "frame" (the frame body parsed), "raw_block", "compact_block", "palette".
+// (fuzz_reach.h): "frame" (the frame body parsed), "raw_block", "compact_block", "palette", and
+// "model_predicted_c1" / "model_predicted_c2" (a compact block with a predicted model, §7.4,
+// decoded against one or two baselines).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
 #include <span>
 #include <vector>
 
@@ -21,6 +24,13 @@ namespace posecast::protocol::fuzzing {
 
 inline constexpr uint32_t kFirstBaselineTick = 1000;
 inline constexpr int kBaselines = 4;
+
+// The entity's model matrix at a tick: walking and turning (root motion).
+inline glm::mat4 ModelAt(uint32_t tick) {
+  const float t = static_cast<float>(tick) / 60.0f;
+  const glm::mat4 m = glm::translate(glm::mat4(1.0f), glm::vec3(1.4f * t, 0.0f, -0.7f * t));
+  return glm::rotate(m, 0.01f * static_cast<float>(tick), glm::vec3(0.0f, 1.0f, 0.0f));
+}
 
 struct Receiver {
   testing::SyntheticRig rig = testing::MakeSyntheticRig();
@@ -43,6 +53,7 @@ struct Receiver {
       PoseInput in;
       in.tick = tick;
       in.palette = p;
+      in.model = ModelAt(tick);
       QuantizedPose* slot = history.Insert(tick);
       QuantizePose(rig.codec, in, i > 0 ? &previous : nullptr, scratch, *slot);
       previous = *slot;
@@ -60,6 +71,17 @@ struct Receiver {
       if (!Finite(std::span<const float>(&m[0][0], 16))) return false;
     }
     return true;
+  }
+
+  // A decoded block whose model field (its first bits, §7.4) is changed and predicted.
+  static void MarkPredictedModel(const BlockHeader& h) {
+    if (h.baseline_count == 0 || (h.piece && h.range.first != 0)) return;
+    BitReader bits(h.payload);
+    uint32_t changed = 0, predicted = 0;
+    if (bits.Bits(changed, 1) && changed != 0 && bits.Bits(predicted, 1) && predicted != 0) {
+      ::posecast::fuzzing::Reached(h.baseline_count == 1 ? "model_predicted_c1"
+                                                         : "model_predicted_c2");
+    }
   }
 
   // Decodes every block of a frame body; returns how many decoded.
@@ -95,6 +117,7 @@ struct Receiver {
       }
       ++decoded;
       ::posecast::fuzzing::Reached("compact_block");
+      MarkPredictedModel(h);
       if (ReconstructPalette(rig.codec, staging, palette, scratch)) {
         if (!Finite(palette) || !Finite(staging.morph_weights) || !Finite(staging.model)) {
           __builtin_trap();

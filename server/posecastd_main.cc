@@ -13,6 +13,7 @@
 
 #include "client/cli/command_line.h"
 #include "client/cli/values.h"
+#include "server/daemon/allocator.h"
 #include "server/daemon/config.h"
 #include "server/daemon/live_input.h"
 #include "server/daemon/log.h"
@@ -225,6 +226,7 @@ int RunDaemon(const posecast::cli::CommandLine& cl, const Flags& flags) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  ConfigureAllocator();  // first: before sessions and rigs are allocated
   using posecast::cli::CommandLine;
   Flags flags;
   CommandLine cl("posecastd", kDescription, posecast::cli::Usage{"posecastd", kSynopsis, 2},

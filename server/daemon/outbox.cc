@@ -4,6 +4,15 @@
 
 namespace posecast::daemon {
 
+void SlotBuffer::Grow(size_t bytes, size_t keep) {
+  if (bytes <= size_) return;
+  // new[] of a trivial type without () leaves the bytes as the allocator gave them: untouched.
+  std::unique_ptr<uint8_t[]> grown(new uint8_t[bytes]);
+  if (keep > 0) std::copy(bytes_.get(), bytes_.get() + std::min(keep, size_), grown.get());
+  bytes_ = std::move(grown);
+  size_ = bytes;
+}
+
 Outbox::Outbox(int frame_slots, int ack_capacity)
     : slots_(static_cast<size_t>(frame_slots < 2 ? 2 : frame_slots)),
       acks_(static_cast<size_t>(ack_capacity < 1 ? 1 : ack_capacity)) {}
@@ -30,7 +39,7 @@ Outbox::Slot* Outbox::Acquire(size_t bytes) {
     chosen->state = Slot::State::kFilling;
   }
   // Only the tick thread touches a kFilling slot's buffer.
-  if (chosen->data.size() < bytes) chosen->data.resize(bytes);
+  chosen->data.Grow(bytes, 0);  // its old frame (if any) was dropped
   return chosen;
 }
 
@@ -38,8 +47,8 @@ void Outbox::Reserve(size_t bytes) {
   std::lock_guard<std::mutex> lock(mutex_);
   reserve_ = std::max(reserve_, bytes);
   for (Slot& s : slots_) {
-    const bool idle = s.state == Slot::State::kFree || s.state == Slot::State::kQueued;
-    if (idle && s.data.size() < reserve_) s.data.resize(reserve_);
+    if (s.state == Slot::State::kFree) s.data.Grow(reserve_, 0);
+    if (s.state == Slot::State::kQueued) s.data.Grow(reserve_, s.size);
   }
 }
 
@@ -69,7 +78,7 @@ Outbox::Slot* Outbox::TakeOldest() {
 void Outbox::Release(Slot* slot) {
   std::lock_guard<std::mutex> lock(mutex_);
   slot->state = Slot::State::kFree;
-  if (slot->data.size() < reserve_) slot->data.resize(reserve_);  // I/O thread: may allocate
+  slot->data.Grow(reserve_, 0);  // I/O thread: may allocate
 }
 
 bool Outbox::HasQueued() {

@@ -6,7 +6,9 @@
 #pragma once
 
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <span>
 #include <vector>
@@ -15,10 +17,35 @@
 
 namespace posecast::daemon {
 
+// A slot's bytes, allocated uninitialised: a slot is sized for the largest frame its session
+// could need (every block at its bound, PROTOCOL.md §7.4, with room for entities to come), about
+// seven times what a compact frame takes, so a zero-filled buffer made all of that resident in
+// every slot of every session (hundreds of MB in the soak). Left untouched, the pages of a fresh
+// mapping (posecastd has the allocator map every buffer this large: allocator.h) cost memory only
+// once a frame writes them, and go back to the system when the session ends.
+class SlotBuffer {
+ public:
+  uint8_t* data() { return bytes_.get(); }
+  const uint8_t* data() const { return bytes_.get(); }
+  size_t size() const { return size_; }
+  uint8_t* begin() { return data(); }
+  uint8_t* end() { return data() + size_; }
+  const uint8_t* begin() const { return data(); }
+  const uint8_t* end() const { return data() + size_; }
+  uint8_t& operator[](size_t i) { return bytes_[i]; }
+  const uint8_t& operator[](size_t i) const { return bytes_[i]; }
+  // At least `bytes` from now on, keeping the first `keep` (a queued frame); never shrinks.
+  void Grow(size_t bytes, size_t keep);
+
+ private:
+  std::unique_ptr<uint8_t[]> bytes_;
+  size_t size_ = 0;
+};
+
 class Outbox {
  public:
   struct Slot {
-    std::vector<uint8_t> data;  // capacity only grows (when the entity set grows)
+    SlotBuffer data;  // only grows (when the entity set grows)
     size_t size = 0;
     uint64_t seq = 0;
     int64_t tick_start_ns = 0;  // when the tick that filled it began (tick-start-to-wire)

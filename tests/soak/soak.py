@@ -6,7 +6,9 @@ over TCP, UDP and WebSocket that connect and disconnect at random, a controller 
 destroying entities and setting parameters, hostile traffic (all of it soak_load), a SIGHUP
 every 30 s (the config alternately adds and removes one entity), and every 5 minutes a kill -9
 and a restart from --state-dir on the same ports. It reports, over time and in total:
-  - the daemon's resident memory and open file descriptors (they should stay flat),
+  - the daemon's resident memory and open file descriptors (they should stay flat): per life,
+    the least-squares slope after a warm-up, in kB per entity per minute, and a verdict against
+    --rss-slope-limit / --fd-slope-limit (--fail-if-not-flat makes it fail the run),
   - tick duration p99 (the daemon's window) and overruns, frames dropped for slow clients,
   - restarts survived (the daemon back with every entity restored and its graph state, the
     viewers back on their own), reloads applied,
@@ -222,6 +224,13 @@ def main():
                    help="seconds beyond the state interval a write may take (more under ASan)")
     p.add_argument("--sample-every", type=float, default=5.0)
     p.add_argument("--warmup", type=float, default=60, help="seconds of each life left out of the slopes")
+    p.add_argument("--rss-slope-limit", type=float, default=0.5,
+                   help="kB per entity per minute: a life whose resident memory per entity grows "
+                        "faster after the warm-up is not flat")
+    p.add_argument("--fd-slope-limit", type=float, default=2.0,
+                   help="open descriptors per minute: a life whose count grows faster is not flat")
+    p.add_argument("--fail-if-not-flat", action="store_true",
+                   help="a life that is not flat fails the run (it is reported either way)")
     p.add_argument("--start-timeout", type=float, default=60)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out")
@@ -419,14 +428,31 @@ def main():
             continue
         t0 = ss[0]["t"]
         warm = [s for s in ss if s["t"] - t0 >= args.warmup] or ss
+        counts = [s["entities"] for s in warm if s.get("entities")]
+        entities = statistics.fmean(counts) if counts else args.entities
+        rss_slope = slope_per_minute([(s["t"], s["rss_kb"]) for s in warm])
+        fd_slope = slope_per_minute([(s["t"], s["fds"]) for s in warm])
+        # Memory per entity, so that a life whose entity count drifts (creations outpacing
+        # destroys) is judged by what each entity costs, not by how many there are.
+        per_entity_slope = slope_per_minute([(s["t"], s["rss_kb"] / (s.get("entities") or entities))
+                                             for s in warm])
+        # A verdict needs a minute of samples after the warm-up; shorter lives are only shown.
+        judged = warm[-1]["t"] - warm[0]["t"] >= 60 and len(warm) >= 5
+        flat = per_entity_slope <= args.rss_slope_limit and fd_slope <= args.fd_slope_limit
         per_life.append({
             "life": life, "seconds": round(ss[-1]["t"] - t0, 1),
             "rss_kb_first": warm[0]["rss_kb"], "rss_kb_last": warm[-1]["rss_kb"],
+            "rss_kb_min_after_warmup": min(s["rss_kb"] for s in warm),
             "rss_kb_max": max(s["rss_kb"] for s in ss),
-            "rss_kb_per_min_after_warmup": round(slope_per_minute([(s["t"], s["rss_kb"]) for s in warm]), 1),
+            "entities_mean": round(entities, 1),
+            "rss_kb_per_entity_first": round(warm[0]["rss_kb"] / (warm[0].get("entities") or entities), 1),
+            "rss_kb_per_entity_last": round(warm[-1]["rss_kb"] / (warm[-1].get("entities") or entities), 1),
+            "rss_kb_per_min_after_warmup": round(rss_slope, 1),
+            "rss_kb_per_entity_per_min": round(per_entity_slope, 3),
             "fds_min": min(s["fds"] for s in ss), "fds_max": max(s["fds"] for s in ss),
             "fds_last": ss[-1]["fds"],
-            "fds_per_min_after_warmup": round(slope_per_minute([(s["t"], s["fds"]) for s in warm]), 2)})
+            "fds_per_min_after_warmup": round(fd_slope, 2),
+            "flat": (flat if judged else None)})
     p99s = [s["tick_p99_ms"] for s in samples if s.get("tick_p99_ms")]
     dropped = sum((l["last_metrics"] or {}).get("posecast_frames_dropped_total", 0) for l in lives)
     sent = sum((l["last_metrics"] or {}).get("posecast_frames_sent_total", 0) for l in lives)
@@ -443,7 +469,11 @@ def main():
         "state_lost": sum(k["state_lost_count"] for k in report["kills"]),
         "kills_during_a_write": sum(1 for k in report["kills"] if k["write_in_progress"]),
         "ledger_names_checked": sum(k["ledger_names_checked"] for k in report["kills"]),
+        "flat": all(l["flat"] is not False for l in per_life) if per_life else None,
         "failures": failures}
+    not_flat = [l["life"] for l in per_life if l["flat"] is False]
+    if not_flat and args.fail_if_not_flat:
+        failures.append(f"resident memory or descriptors not flat in lives {not_flat}")
     if report["kills"] and report["summary"]["ledger_names_checked"] == 0:
         failures.append("no ledger entry was old enough at any kill: the state check saw nothing")
     if args.out:
@@ -454,6 +484,14 @@ def main():
     log("summary " + json.dumps(summary))
     for life in per_life:
         log("life " + json.dumps(life))
+    for life in per_life:
+        verdict = {True: "flat", False: "NOT FLAT", None: "too short to judge"}[life["flat"]]
+        log(f"life {life['life']}: {verdict}: resident memory {life['rss_kb_per_entity_per_min']:+.3f} "
+            f"kB/entity/min after the warm-up (limit {args.rss_slope_limit}; "
+            f"{life['rss_kb_per_entity_first']}->{life['rss_kb_per_entity_last']} kB/entity, "
+            f"{life['entities_mean']:.0f} entities, {life['rss_kb_min_after_warmup']}-{life['rss_kb_max']} kB), "
+            f"descriptors "
+            f"{life['fds_per_min_after_warmup']:+.2f}/min (limit {args.fd_slope_limit})")
     log(f"load average {report['loadavg_start']} -> {report['loadavg_end']}")
     if "load" in report:
         log("load " + json.dumps(report["load"]))

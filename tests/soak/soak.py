@@ -208,6 +208,81 @@ def slope_per_minute(points):
     return 0.0 if den == 0 else 60.0 * sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / den
 
 
+def least_squares(rows, ys):
+    """Coefficients c minimising |rows c - ys| (normal equations), or None when singular."""
+    n = len(rows[0])
+    m = [[sum(r[i] * r[j] for r in rows) for j in range(n)] + [sum(r[i] * y for r, y in zip(rows, ys))]
+         for i in range(n)]
+    for c in range(n):
+        pivot = max(range(c, n), key=lambda r: abs(m[r][c]))
+        m[c], m[pivot] = m[pivot], m[c]
+        if abs(m[c][c]) < 1e-9:
+            return None
+        for r in range(n):
+            if r != c:
+                f = m[r][c] / m[c][c]
+                m[r] = [a - f * b for a, b in zip(m[r], m[c])]
+    return [m[i][n] / m[i][i] for i in range(n)]
+
+
+def life_figures(samples, args):
+    """Per life: memory and descriptors, and whether they stay flat after the warm-up.
+
+    Resident memory follows how many entities and viewers there are (a viewer holds its buffers
+    while connected), and both drift at random in the soak; what must not rise is the rest: the
+    slope in time of RSS fitted jointly on time, entities and viewers, per entity."""
+    per_life = []
+    for life in sorted({s["life"] for s in samples}):
+        ss = [s for s in samples if s["life"] == life and s["rss_kb"] is not None]
+        if not ss:
+            continue
+        t0 = ss[0]["t"]
+        warm = [s for s in ss if s["t"] - t0 >= args.warmup] or ss
+        counts = [s["entities"] for s in warm if s.get("entities")]
+        entities = statistics.fmean(counts) if counts else args.entities
+        rss_slope = slope_per_minute([(s["t"], s["rss_kb"]) for s in warm])
+        fd_slope = slope_per_minute([(s["t"], s["fds"]) for s in warm])
+        fit = [s for s in warm if s.get("entities") is not None and s.get("clients") is not None]
+        coef = None
+        if len(fit) >= 8:
+            coef = least_squares([[1.0, s["t"] / 60.0, s["entities"], s["clients"]] for s in fit],
+                                 [s["rss_kb"] for s in fit])
+        time_slope = coef[1] if coef else rss_slope  # kB/min the counts do not explain
+        per_entity_slope = time_slope / max(1.0, entities)
+        # A verdict needs a minute of samples after the warm-up; shorter lives are only shown.
+        judged = warm[-1]["t"] - warm[0]["t"] >= 60 and len(warm) >= 5
+        flat = per_entity_slope <= args.rss_slope_limit and fd_slope <= args.fd_slope_limit
+        per_life.append({
+            "life": life, "seconds": round(ss[-1]["t"] - t0, 1),
+            "rss_kb_first": warm[0]["rss_kb"], "rss_kb_last": warm[-1]["rss_kb"],
+            "rss_kb_min_after_warmup": min(s["rss_kb"] for s in warm),
+            "rss_kb_max": max(s["rss_kb"] for s in ss),
+            "entities_mean": round(entities, 1),
+            "rss_kb_per_entity_mean": round(statistics.fmean(s["rss_kb"] for s in warm) / max(1.0, entities), 1),
+            "rss_kb_per_min_after_warmup": round(rss_slope, 1),
+            "rss_kb_per_min_beyond_counts": round(time_slope, 1),
+            "rss_kb_per_entity_fitted": round(coef[2], 1) if coef else None,
+            "rss_kb_per_viewer_fitted": round(coef[3], 1) if coef else None,
+            "rss_kb_per_entity_per_min": round(per_entity_slope, 3),
+            "fds_min": min(s["fds"] for s in ss), "fds_max": max(s["fds"] for s in ss),
+            "fds_last": ss[-1]["fds"],
+            "fds_per_min_after_warmup": round(fd_slope, 2),
+            "flat": (flat if judged else None)})
+    return per_life
+
+
+def log_verdicts(per_life, args):
+    for life in per_life:
+        verdict = {True: "flat", False: "NOT FLAT", None: "too short to judge"}[life["flat"]]
+        log(f"life {life['life']}: {verdict}: resident memory {life['rss_kb_per_entity_per_min']:+.3f} "
+            f"kB/entity/min beyond the entity and viewer counts (limit {args.rss_slope_limit}; "
+            f"{life['rss_kb_per_min_beyond_counts']:+.0f} kB/min, plain slope "
+            f"{life['rss_kb_per_min_after_warmup']:+.0f} kB/min; {life['rss_kb_per_entity_mean']} kB "
+            f"per entity at {life['entities_mean']:.0f} entities, {life['rss_kb_min_after_warmup']}-"
+            f"{life['rss_kb_max']} kB), descriptors {life['fds_per_min_after_warmup']:+.2f}/min "
+            f"(limit {args.fd_slope_limit})")
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--build", default=os.path.join(REPO, "build"))
@@ -225,8 +300,8 @@ def main():
     p.add_argument("--sample-every", type=float, default=5.0)
     p.add_argument("--warmup", type=float, default=60, help="seconds of each life left out of the slopes")
     p.add_argument("--rss-slope-limit", type=float, default=0.5,
-                   help="kB per entity per minute: a life whose resident memory per entity grows "
-                        "faster after the warm-up is not flat")
+                   help="kB per entity per minute: a life whose resident memory grows faster after "
+                        "the warm-up, beyond what its entity and viewer counts explain, is not flat")
     p.add_argument("--fd-slope-limit", type=float, default=2.0,
                    help="open descriptors per minute: a life whose count grows faster is not flat")
     p.add_argument("--fail-if-not-flat", action="store_true",
@@ -235,7 +310,16 @@ def main():
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out")
     p.add_argument("--smoke", action="store_true")
+    p.add_argument("--analyse", metavar="FILE.json",
+                   help="only print the per-life figures and verdicts of an earlier run's --out")
     args = p.parse_args()
+    if args.analyse:
+        with open(args.analyse) as f:
+            per_life = life_figures(json.load(f)["samples"], args)
+        for life in per_life:
+            log("life " + json.dumps(life))
+        log_verdicts(per_life, args)
+        return 1 if any(l["flat"] is False for l in per_life) else 0
     explicit = {a.split("=")[0] for a in sys.argv[1:] if a.startswith("--")}
     if args.smoke:
         smoke = {"seconds": 10, "entities": 100, "viewers": 12, "sighup_every": 2.5,
@@ -421,38 +505,7 @@ def main():
     report["loadavg_end"] = loadavg()
     report["lives"] = lives
     samples = report["samples"]
-    per_life = []
-    for life in sorted({s["life"] for s in samples}):
-        ss = [s for s in samples if s["life"] == life and s["rss_kb"] is not None]
-        if not ss:
-            continue
-        t0 = ss[0]["t"]
-        warm = [s for s in ss if s["t"] - t0 >= args.warmup] or ss
-        counts = [s["entities"] for s in warm if s.get("entities")]
-        entities = statistics.fmean(counts) if counts else args.entities
-        rss_slope = slope_per_minute([(s["t"], s["rss_kb"]) for s in warm])
-        fd_slope = slope_per_minute([(s["t"], s["fds"]) for s in warm])
-        # Memory per entity, so that a life whose entity count drifts (creations outpacing
-        # destroys) is judged by what each entity costs, not by how many there are.
-        per_entity_slope = slope_per_minute([(s["t"], s["rss_kb"] / (s.get("entities") or entities))
-                                             for s in warm])
-        # A verdict needs a minute of samples after the warm-up; shorter lives are only shown.
-        judged = warm[-1]["t"] - warm[0]["t"] >= 60 and len(warm) >= 5
-        flat = per_entity_slope <= args.rss_slope_limit and fd_slope <= args.fd_slope_limit
-        per_life.append({
-            "life": life, "seconds": round(ss[-1]["t"] - t0, 1),
-            "rss_kb_first": warm[0]["rss_kb"], "rss_kb_last": warm[-1]["rss_kb"],
-            "rss_kb_min_after_warmup": min(s["rss_kb"] for s in warm),
-            "rss_kb_max": max(s["rss_kb"] for s in ss),
-            "entities_mean": round(entities, 1),
-            "rss_kb_per_entity_first": round(warm[0]["rss_kb"] / (warm[0].get("entities") or entities), 1),
-            "rss_kb_per_entity_last": round(warm[-1]["rss_kb"] / (warm[-1].get("entities") or entities), 1),
-            "rss_kb_per_min_after_warmup": round(rss_slope, 1),
-            "rss_kb_per_entity_per_min": round(per_entity_slope, 3),
-            "fds_min": min(s["fds"] for s in ss), "fds_max": max(s["fds"] for s in ss),
-            "fds_last": ss[-1]["fds"],
-            "fds_per_min_after_warmup": round(fd_slope, 2),
-            "flat": (flat if judged else None)})
+    per_life = life_figures(samples, args)
     p99s = [s["tick_p99_ms"] for s in samples if s.get("tick_p99_ms")]
     dropped = sum((l["last_metrics"] or {}).get("posecast_frames_dropped_total", 0) for l in lives)
     sent = sum((l["last_metrics"] or {}).get("posecast_frames_sent_total", 0) for l in lives)
@@ -484,14 +537,7 @@ def main():
     log("summary " + json.dumps(summary))
     for life in per_life:
         log("life " + json.dumps(life))
-    for life in per_life:
-        verdict = {True: "flat", False: "NOT FLAT", None: "too short to judge"}[life["flat"]]
-        log(f"life {life['life']}: {verdict}: resident memory {life['rss_kb_per_entity_per_min']:+.3f} "
-            f"kB/entity/min after the warm-up (limit {args.rss_slope_limit}; "
-            f"{life['rss_kb_per_entity_first']}->{life['rss_kb_per_entity_last']} kB/entity, "
-            f"{life['entities_mean']:.0f} entities, {life['rss_kb_min_after_warmup']}-{life['rss_kb_max']} kB), "
-            f"descriptors "
-            f"{life['fds_per_min_after_warmup']:+.2f}/min (limit {args.fd_slope_limit})")
+    log_verdicts(per_life, args)
     log(f"load average {report['loadavg_start']} -> {report['loadavg_end']}")
     if "load" in report:
         log("load " + json.dumps(report["load"]))

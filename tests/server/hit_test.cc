@@ -174,10 +174,13 @@ struct Head {
   uint32_t tick = 0;
   glm::vec3 position{0.0f}, up{0.0f};
 };
-Head PoseHead(const std::string& address, const std::string& entity) {
+// tick 0 when the daemon answered no pose (`must`: a test failure too).
+Head PoseHead(const std::string& address, const std::string& entity, bool must = true) {
   const testing::ProgramResult r =
       testing::RunProgram(testing::PosecastBinary(), {"pose", address, entity, "--joints", "head"});
-  EXPECT_EQ(r.status, 0) << r.err;
+  if (must) {
+    EXPECT_EQ(r.status, 0) << r.err;
+  }
   Head h;
   if (r.status != 0) return h;
   const nlohmann::json j = nlohmann::json::parse(r.out);
@@ -202,9 +205,12 @@ TEST(DaemonIntegration, HitCommandFindsTheHeadWhereItWasAtThatTick) {
   const uint16_t port = d.Port();
   ASSERT_NE(port, 0) << d.Log();
   const std::string address = "127.0.0.1:" + std::to_string(port);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-
-  const Head before = PoseHead(address, "demo");
+  // Until the daemon has ticked (a loaded machine may take seconds; generous bound).
+  Head before = PoseHead(address, "demo", false);
+  for (int i = 0; i < 300 && before.tick == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    before = PoseHead(address, "demo", false);
+  }
   ASSERT_GT(before.tick, 0u);
   // Through the head's capsule, 8 cm above the head joint along the head's up axis, from 5 m
   // to the side (-x) and from 5 m behind (-z, through demo and on to `other` 3 m behind it).
